@@ -1,0 +1,1 @@
+"""lunar-ascent front ends: CLI, viser explorer, trimesh rocket mesh, rerun streaming."""

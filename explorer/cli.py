@@ -1,0 +1,43 @@
+"""`lunar-ascent` command line. Each sub-command lives in its own module with
+``add_parser(subparsers)`` and ``run(args) -> int``; this file only wires them."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# sub-command name -> module (imported lazily so `--help` stays fast)
+COMMANDS = {
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lunar-ascent",
+        description="Single-stage hybrid rocket for lunar ascent (Zolla et al.): model, optimiser, explorer.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, modname in COMMANDS.items():
+        mod = importlib.import_module(modname)
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except ValueError as e:  # bad input: a clear message, no traceback
+        print(f"lunar-ascent {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
