@@ -77,6 +77,28 @@ PROPELLANTS: dict[str, Propellant] = {
         insulated_tank=True,
         catalytic_bed=False,
         paper_isp_peak_s=329.0,
+        cea={
+            "fuel": [
+                {
+                    "name": "C32H66",
+                    "formula": {"C": 32, "H": 66},
+                    "enthalpy": -224.2,
+                    "enthalpy_units": "kcal/mol",
+                    "temperature": 298.15,
+                    "mass_fraction": 1.0,
+                    "source": "paraffin wax as n-dotriacontane C32H66(s), h_f = -224.2 kcal/mol "
+                    "(RocketCEA's 'paraffin' card, after Karabeyoglu et al.)",
+                }
+            ],
+            "oxidizer": [
+                {
+                    "name": "O2(L)",
+                    "temperature": 90.17,
+                    "mass_fraction": 1.0,
+                    "source": "CEA thermo.lib O2(L) (NASA Glenn, record g 6/96) at the 90.17 K boiling point",
+                }
+            ],
+        },
     ),
     "h2o2-hdpe": Propellant(
         name="h2o2-hdpe",
@@ -93,6 +115,31 @@ PROPELLANTS: dict[str, Propellant] = {
         insulated_tank=False,
         catalytic_bed=True,
         paper_isp_peak_s=320.0,
+        cea={
+            "fuel": [
+                {
+                    "name": "(CH2)x(cr)",
+                    "temperature": 298.15,
+                    "mass_fraction": 1.0,
+                    "source": "CEA thermo.lib (CH2)x(cr), polyethylene, h_f = -25.6 kJ/mol per CH2 "
+                    "(NASA Glenn, record g 6/96); HDPE = (C2H4)n",
+                }
+            ],
+            "oxidizer": [
+                {
+                    "name": "H2O2(L)",
+                    "temperature": 298.15,
+                    "mass_fraction": 0.90,
+                    "source": "CEA thermo.lib H2O2(L), h_f = -187.8 kJ/mol (Gurvich TPIS 1989)",
+                },
+                {
+                    "name": "H2O(L)",
+                    "temperature": 298.15,
+                    "mass_fraction": 0.10,
+                    "source": "CEA thermo.lib H2O(L), h_f = -285.8 kJ/mol",
+                },
+            ],
+        },
     ),
 }
 
@@ -116,7 +163,8 @@ class CEATable:
 
     The table file holds ``p_c_Pa`` (n_p,), ``of`` (n_of,), ``cstar_m_s`` and
     ``gamma`` (n_p, n_of) and a JSON ``meta`` string. Interpolation is in
-    (ln p_c, O/F). States outside the table are reported by :meth:`inside`; lookups
+    (ln p_c, O/F) for the exact PCHIP; the fast path's dense resampling is uniform in
+    (ln p_c, ln O/F) so the fuel-rich end, where c* varies fastest, is sampled finest. States outside the table are reported by :meth:`inside`; lookups
     there are clamped to the edge (callers flag such designs infeasible).
     """
 
@@ -168,7 +216,8 @@ class CEATable:
         from scipy.interpolate import PchipInterpolator
 
         self._dlnp = np.linspace(self._lnp[0], self._lnp[-1], self.DENSE_P)
-        self._dof = np.linspace(self.of_min, self.of_max, self.DENSE_OF)
+        self._dlnof = np.linspace(np.log(self.of_min), np.log(self.of_max), self.DENSE_OF)
+        self._dof = np.exp(self._dlnof)
         dense = []
         for tab in (self.cstar, self.gamma):
             along_of = PchipInterpolator(self.of, tab, axis=1)(self._dof)  # (n_p, DENSE_OF)
@@ -177,7 +226,7 @@ class CEATable:
         self._dense = np.stack(dense, axis=-1)  # (DENSE_P, DENSE_OF, 2)
         self._flat = self._dense.reshape(-1, 2)
         self._hp = (self._dlnp[-1] - self._dlnp[0]) / (self.DENSE_P - 1)
-        self._hof = (self._dof[-1] - self._dof[0]) / (self.DENSE_OF - 1)
+        self._hof = (self._dlnof[-1] - self._dlnof[0]) / (self.DENSE_OF - 1)
 
     def inside(self, p_c, of):
         """Boolean mask: state inside the tabulated range."""
@@ -189,8 +238,9 @@ class CEATable:
         Bilinear interpolation of the densely sampled PCHIP surface; clamped at the
         table edges.
         """
+        # clip inside the last cell so the gather indices stay valid
         u = (np.log(np.clip(p_c, self.p_min, self.p_max)) - self._dlnp[0]) / self._hp
-        v = (np.clip(of, self.of_min, self.of_max) - self.of_min) / self._hof
+        v = (np.log(np.clip(of, self.of_min, self.of_max)) - self._dlnof[0]) / self._hof
         i = np.minimum(u.astype(np.intp), self.DENSE_P - 2)
         j = np.minimum(v.astype(np.intp), self.DENSE_OF - 2)
         fu = (u - i)[..., None]
