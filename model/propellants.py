@@ -170,7 +170,7 @@ class CEATable:
 
     #: samples per axis of the dense PCHIP resampling used by :meth:`lookup`
     DENSE_P = 241
-    DENSE_OF = 481
+    DENSE_OF = 961
 
     def __init__(self, path):
         with np.load(path, allow_pickle=False) as z:
@@ -224,7 +224,8 @@ class CEATable:
             dense.append(PchipInterpolator(self._lnp, along_of, axis=0)(self._dlnp))
         # Interleave c* and gamma so one gather serves both.
         self._dense = np.stack(dense, axis=-1)  # (DENSE_P, DENSE_OF, 2)
-        self._flat = self._dense.reshape(-1, 2)
+        self._flat_c = np.ascontiguousarray(self._dense[..., 0]).ravel()
+        self._flat_g = np.ascontiguousarray(self._dense[..., 1]).ravel()
         self._hp = (self._dlnp[-1] - self._dlnp[0]) / (self.DENSE_P - 1)
         self._hof = (self._dlnof[-1] - self._dlnof[0]) / (self.DENSE_OF - 1)
 
@@ -238,19 +239,25 @@ class CEATable:
         Bilinear interpolation of the densely sampled PCHIP surface; clamped at the
         table edges.
         """
-        # clip inside the last cell so the gather indices stay valid
-        u = (np.log(np.clip(p_c, self.p_min, self.p_max)) - self._dlnp[0]) / self._hp
-        v = (np.log(np.clip(of, self.of_min, self.of_max)) - self._dlnof[0]) / self._hof
+        u = (np.log(np.clip(p_c, self.p_min, self.p_max)) - self._dlnp[0]) * (1.0 / self._hp)
+        v = (np.log(np.clip(of, self.of_min, self.of_max)) - self._dlnof[0]) * (1.0 / self._hof)
+        # NaN states (flagged by the caller) read the first cell instead of a wild index
+        u[np.isnan(u)] = 0.0
+        v[np.isnan(v)] = 0.0
         i = np.minimum(u.astype(np.intp), self.DENSE_P - 2)
         j = np.minimum(v.astype(np.intp), self.DENSE_OF - 2)
-        fu = (u - i)[..., None]
-        fv = (v - j)[..., None]
+        fu = u - i
+        fv = v - j
         k = i * self.DENSE_OF + j
-        f = self._flat
-        out = (f[k] * (1.0 - fv) + f[k + 1] * fv) * (1.0 - fu) + (
-            f[k + self.DENSE_OF] * (1.0 - fv) + f[k + self.DENSE_OF + 1] * fv
-        ) * fu
-        return out[..., 0], out[..., 1]
+        out = []
+        for f in self._flat_c, self._flat_g:  # 1-D gathers are the fast ones
+            f00 = f.take(k)
+            f01 = f.take(k + 1)
+            f10 = f.take(k + self.DENSE_OF)
+            f11 = f.take(k + self.DENSE_OF + 1)
+            lo = f00 + fv * (f01 - f00)
+            out.append(lo + fu * (f10 + fv * (f11 - f10) - lo))
+        return out[0], out[1]
 
 
 @functools.lru_cache(maxsize=None)
