@@ -214,11 +214,95 @@ def generate(name: str, grid: dict | None = None, out_dir=None, quiet: bool = Fa
     return path
 
 
+# -- trials of Sec. 2.3's peak Isp (docs/propellants.md) -----------------------------
+
+#: Readings of "c* with frozen flow, gamma at the chamber" compared in the trials:
+#: label -> (c* key, gamma key) of :meth:`_Problem.point`.
+TRIAL_ROWS = {
+    "eq c*, frozen chamber gamma (shipped)": ("cstar_eq", "gamma_fr"),
+    "eq c*, eq gamma_s": ("cstar_eq", "gamma_s_eq"),
+    "frozen c* (n_frz=1), chamber gamma": ("cstar_frz", "gamma_fr"),
+    "CEA Isp_vac, frozen at chamber": ("isp_vac_frz", None),
+    "CEA Isp_vac, equilibrium": ("isp_vac_eq", None),
+}
+
+
+def trial_peak_isp(config: dict, of_lo: float, of_hi: float, p_c_Pa: float = 5e5,
+                   eps: float = 30.0, d_of: float = 0.01) -> dict:
+    """Peak vacuum Isp [s] and its O/F for every reading in :data:`TRIAL_ROWS`, straight
+    from CEA (no table) at ``p_c_Pa`` and ``eps``, scanning O/F in steps of ``d_of``.
+
+    Isp = c* C_F(gamma, eps)/g0 with C_F from Eq. 8 (``model.nozzle``), or CEA's own
+    vacuum Isp for the last two rows. Returns {label: (isp_peak_s, of_at_peak)}.
+    """
+    from .constants import G0
+    from .nozzle import thrust_coefficient
+
+    prob = _Problem(config)
+    of = np.arange(of_lo, of_hi + 0.5 * d_of, d_of)
+    rows = [prob.point(p_c_Pa, x, eps=eps) for x in of]
+    out = {}
+    for label, (ck, gk) in TRIAL_ROWS.items():
+        if gk is None:
+            isp = np.array([r[ck] for r in rows]) / G0
+        else:
+            isp = np.array([r[ck] * thrust_coefficient(eps, r[gk]) / G0 for r in rows])
+        k = int(np.nanargmax(isp))
+        out[label] = (float(isp[k]), float(of[k]))
+    return out
+
+
+def _variant(base: dict, **changes) -> dict:
+    cfg = json.loads(json.dumps(base))
+    for role, entries in changes.items():
+        cfg[role] = entries
+    return cfg
+
+
+def trial_configs() -> dict:
+    """The reactant variants of the trials: label -> (config, of_lo, of_hi)."""
+    lox = get_propellant("lox-wax").cea
+    pero = get_propellant("h2o2-hdpe").cea
+    lib_paraffin = [{"name": "Paraffin", "temperature": 298.15, "mass_fraction": 1.0}]
+
+    def peroxide(w, h2o2="H2O2(L)", water="H2O(L)"):
+        return [{"name": h2o2, "temperature": 298.15, "mass_fraction": w},
+                {"name": water, "temperature": 298.15, "mass_fraction": 1.0 - w}]
+
+    ethylene = [{"name": "C2H4", "temperature": 298.15, "mass_fraction": 1.0}]
+    return {
+        "LOX / C32H66 (-224.2 kcal/mol) [shipped]": (lox, 1.5, 3.2),
+        "LOX / CEA Paraffin (C73H124)": (_variant(lox, fuel=lib_paraffin), 1.5, 3.2),
+        "90% H2O2 / (CH2)x(cr) [shipped]": (pero, 4.5, 9.5),
+        "95% H2O2 / (CH2)x(cr)": (_variant(pero, oxidizer=peroxide(0.95)), 4.5, 9.5),
+        "98% H2O2 / (CH2)x(cr)": (_variant(pero, oxidizer=peroxide(0.98)), 4.5, 9.5),
+        "100% H2O2 / (CH2)x(cr)": (_variant(pero, oxidizer=peroxide(1.0 - 1e-9)), 4.5, 9.5),
+        "90% H2O2 / C2H4 gas enthalpy (+52.5 kJ/mol)": (_variant(pero, fuel=ethylene), 4.5, 9.5),
+        "90% H2O2(g) + 10% H2O(L) / (CH2)x(cr)": (_variant(pero, oxidizer=peroxide(0.9, "H2O2")), 4.5, 9.5),
+        "90% H2O2(g) + 10% H2O(g) / (CH2)x(cr)": (_variant(pero, oxidizer=peroxide(0.9, "H2O2", "H2O")), 4.5, 9.5),
+    }
+
+
+def print_trials(p_c_Pa: float = 5e5, eps: float = 30.0) -> None:
+    """Print the trials table (Markdown) of docs/propellants.md."""
+    labels = list(TRIAL_ROWS)
+    print("| reactants | " + " | ".join(labels) + " |")
+    print("|---" * (len(labels) + 1) + "|")
+    for name, (cfg, lo, hi) in trial_configs().items():
+        res = trial_peak_isp(cfg, lo, hi, p_c_Pa, eps)
+        print(f"| {name} | " + " | ".join(f"{res[k][0]:.1f} s @ {res[k][1]:.2f}" for k in labels) + " |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m model.cea_tables", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=None, help="output folder (default: assets/)")
     ap.add_argument("--propellant", default=None, choices=sorted(PROPELLANTS), help="only this pair")
+    ap.add_argument("--trials", action="store_true",
+                    help="print the peak-Isp trials table at 5 bar, eps 30 instead of writing tables")
     args = ap.parse_args(argv)
+    if args.trials:
+        print_trials()
+        return 0
     names = [args.propellant] if args.propellant else list(PROPELLANTS)
     for name in names:
         generate(name, out_dir=args.out)
