@@ -8,6 +8,7 @@ import sys
 
 # sub-command name -> module (imported lazily so `--help` stays fast)
 COMMANDS = {
+    "motor": "explorer.cmd_motor",
 }
 
 

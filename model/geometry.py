@@ -23,12 +23,12 @@ class Component:
       - ``"tube"``: hollow cylinder, outer diameter ``d_outer``, inner ``d_inner``
       - ``"cylinder"``: solid cylinder of diameter ``d_outer``
       - ``"frustum"``: solid cone frustum, diameter ``d_outer`` at z0 and ``d_top`` at z0+length
-      - ``"bell"``: thin-walled nozzle bell from the throat (``d_outer`` at z0 + length,
-        i.e. at the top) to the exit (``d_top`` ... see :attr:`d_top`), wall ``thickness``
+      - ``"bell"``: thin-walled nozzle bell: exit (gas-side) diameter ``d_outer`` at z0,
+        throat diameter ``d_top`` at z0 + length, wall ``thickness`` outside the contour
       - ``"dome"``: half ellipsoid of base diameter ``d_outer`` and depth ``length``;
         ``facing`` "up" bulges to +z from its base at z0, "down" bulges to -z from its
         base at z0 + length
-      - ``"shell"``: thin cylindrical shell (shrouds), diameter ``d_outer``, wall ``thickness``
+      - ``"shell"``: thin cylindrical shell (shrouds, skirts), outer diameter ``d_outer``, wall ``thickness``
     """
 
     name: str
@@ -131,6 +131,7 @@ def build_layout(
     L_tot = L_rest / (1.0 - ancillary_length_fraction)
     L_anc = L_tot - L_rest
     D_case_outer = D_c + 2.0 * delta_c
+    t_skin = max(delta_tk, 1e-3)  # shrouds/skirt drawn just outside the tank wall
     comps: list[Component] = []
     z = 0.0
     comps.append(Component("nozzle/divergent", "bell", z, L_div, D_e, d_top=D_t0, thickness=NOZZLE_DISPLAY_WALL))
@@ -144,15 +145,15 @@ def build_layout(
     if L_bed > 0.0:
         comps.append(Component("feed/catalytic_bed", "tube", z, L_bed, D_bed + 2.0 * delta_bed, d_inner=D_bed))
         z += L_bed
-    comps.append(Component("feed/ancillaries", "shell", z, L_anc, D_tk, thickness=max(delta_tk, 1e-3)))
+    comps.append(Component("feed/ancillaries", "shell", z, L_anc, D_tk + 2.0 * t_skin, thickness=t_skin))
     z += L_anc
     comps.append(Component("tank/lower_dome", "dome", z, h_dome, D_tk, facing="down"))
-    comps.append(Component("tank/lower_shroud", "shell", z, h_dome, D_tk, thickness=max(delta_tk, 1e-3)))
+    comps.append(Component("tank/lower_shroud", "shell", z, h_dome, D_tk + 2.0 * t_skin, thickness=t_skin))
     z += h_dome
     comps.append(Component("tank/cylinder", "cylinder", z, L_tk_cyl, D_tk))
     z += L_tk_cyl
     comps.append(Component("tank/upper_dome", "dome", z, h_dome, D_tk, facing="up"))
-    comps.append(Component("tank/upper_shroud", "shell", z, h_dome, D_tk, thickness=max(delta_tk, 1e-3)))
+    comps.append(Component("tank/upper_shroud", "shell", z, h_dome, D_tk + 2.0 * t_skin, thickness=t_skin))
     z += h_dome
     # Illustrative payload: a cylinder one stage diameter long under a 2:1 nose cone.
     D_payload = D_tk

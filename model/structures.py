@@ -99,10 +99,11 @@ def size(prop: Propellant, *, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_
     delta_c = s.safety_factor * p_h_max * D_c / (2.0 * ch.sigma)
     m_c = s.injector_thickness * ch.rho * np.pi * (0.5 * D_c) ** 2 + ch.rho * np.pi * D_c * L_c * delta_c
     # Tank: oxidizer with 3 % contingency (Eq. 13) plus the pressurant taken from it (Eq. 20).
-    # Eq. 20 with V = the liquid volume stored (oxidizer + pressurant liquid), solved exactly:
-    # m_gas = k (m_ox_loaded + m_gas), k = p_tk / (rho_ox R T).  (**inferred**)
+    # **inferred**: at the end of the burn the pressurant fills the whole tank at p_tk, so
+    # V in Eq. 20 is the tank volume, which itself stores the pressurant as liquid:
+    # m_gas = k (m_ox_loaded + m_gas), k = p_tk / (rho_ox (1 - ullage) R T), solved exactly.
     m_ox_loaded = (1.0 + s.oxidizer_contingency) * m_ox
-    k = p_tk_max / (prop.rho_ox * prop.R_gas * prop.T_tank)
+    k = p_tk_max / (prop.rho_ox * (1.0 - s.ullage_fraction) * prop.R_gas * prop.T_tank)
     m_gas = m_ox_loaded * k / (1.0 - k)
     V_liquid = (m_ox_loaded + m_gas) / prop.rho_ox
     V_tank = V_liquid / (1.0 - s.ullage_fraction)

@@ -1,0 +1,57 @@
+"""Named designs: the paper's Table 4 optimum vectors (as printed, rounded) and, when
+shipped, our own optima (assets/optimum_<propellant>.json)."""
+from __future__ import annotations
+
+import json
+
+from . import ASSETS_DIR
+from .design import Design
+
+#: Table 4 of the paper, exactly as printed (angles in degrees).
+PAPER_TABLE4: dict[str, dict[str, float]] = {
+    "lox-wax": dict(L_g=0.963, D_p0=0.194, D_t0=0.096, eps_0=29.0, mdot_ox0=1.400, mdot_ox2=0.416, a=0.150,
+                    t_b=211.0, h_LO=75.0, theta_PO_deg=18.2, t_PO=5.0, theta_blt_f_deg=3.63, xi=-0.36,
+                    t_1=207.0, t_co=2989.0, theta_orb_deg=-0.32),
+    "h2o2-hdpe": dict(L_g=0.945, D_p0=0.191, D_t0=0.082, eps_0=22.3, mdot_ox0=1.458, mdot_ox2=0.478, a=0.072,
+                      t_b=278.0, h_LO=75.0, theta_PO_deg=29.3, t_PO=5.0, theta_blt_f_deg=4.68, xi=-0.40,
+                      t_1=273.0, t_co=3296.0, theta_orb_deg=-0.31),
+}
+
+#: Paper Tables 5-7 for side-by-side reports (units as in the paper's tables).
+PAPER_RESULTS: dict[str, dict[str, float]] = {
+    "lox-wax": dict(v_i=4.6, v_f=1625.0, dv_grav=-134.2, dv_mis=-17.6, dv_prop=1772.2,
+                    m_ox=300.4, m_fu=157.9, m_c=18.34, m_tk=5.85, m_noz=32.15, m_feed=7.45, m_cont=13.75,
+                    m_bed=0.0, m_sh=1.90, m_anc=8.83, L_tot=3.604, D_tot=0.526, k_s=0.161,
+                    F_max_kN=6.88, OF_avg=1.90, p_c_avg_bar=4.83, r_dot_avg_mm_s=0.780, Isp_avg=312.8,
+                    I_tot_kNs=1412.0, m_0=1047.0, m_f=588.0, **{"lambda": 0.4777}, a_x_max_g=1.15),
+    "h2o2-hdpe": dict(v_i=4.6, v_f=1625.0, dv_grav=-146.0, dv_mis=-18.4, dv_prop=1784.8,
+                      m_ox=408.6, m_fu=78.56, m_c=9.90, m_tk=4.89, m_noz=31.33, m_feed=7.69, m_cont=14.62,
+                      m_bed=7.02, m_sh=1.44, m_anc=8.54, L_tot=5.019, D_tot=0.386, k_s=0.149,
+                      F_max_kN=5.26, OF_avg=5.18, p_c_avg_bar=4.91, r_dot_avg_mm_s=0.346, Isp_avg=300.0,
+                      I_tot_kNs=1438.0, m_0=1073.0, m_f=585.0, **{"lambda": 0.4662}, a_x_max_g=0.91),
+}
+
+
+def _ours(propellant: str):
+    path = ASSETS_DIR / f"optimum_{propellant}.json"
+    if not path.exists():
+        return None
+    return Design.load(path, propellant)
+
+
+def preset_names() -> list[str]:
+    names = [f"paper-{p}" for p in PAPER_TABLE4]
+    names += [f"ours-{p}" for p in PAPER_TABLE4 if (ASSETS_DIR / f"optimum_{p}.json").exists()]
+    return names
+
+
+def get_preset(name: str) -> Design:
+    """Design called ``name``: ``paper-<propellant>`` or ``ours-<propellant>``."""
+    for p in PAPER_TABLE4:
+        if name == f"paper-{p}":
+            return Design(propellant=p, **PAPER_TABLE4[p])
+        if name == f"ours-{p}":
+            d = _ours(p)
+            if d is not None:
+                return d
+    raise ValueError(f"preset = {name!r} is not known; allowed: {', '.join(preset_names())}")
