@@ -87,7 +87,7 @@ PROPELLANTS: dict[str, Propellant] = {
                     "temperature": 298.15,
                     "mass_fraction": 1.0,
                     "source": "paraffin wax as n-dotriacontane C32H66(s), h_f = -224.2 kcal/mol "
-                    "(RocketCEA's 'paraffin' card, after Karabeyoglu et al.)",
+                    "(the value of RocketCEA's paraffin card; SPEC-NOTES.md)",
                 }
             ],
             "oxidizer": [
