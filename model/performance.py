@@ -74,8 +74,9 @@ def isp_curve(propellant, p_c: float = P_C_REF_PA, eps: float = EPS_REF, of=None
 
     Notes
     -----
-    Eqs. 6-8 and 23. The default O/F range is the table's, from its lower edge to
-    twice the stoichiometric O/F, which covers Fig. 3's abscissa.
+    Eqs. 6-8 and 23. The default O/F range runs from the table's fuel-rich edge to
+    twice the stoichiometric O/F (capped at the table's lean edge), which brackets the
+    Isp and I_vol peaks of both pairs.
     """
     p_c = float(p_c)
     eps = float(eps)
