@@ -9,6 +9,7 @@ import sys
 # sub-command name -> module (imported lazily so `--help` stays fast)
 COMMANDS = {
     "motor": "explorer.cmd_motor",
+    "propellants": "explorer.cmd_propellants",
 }
 
 

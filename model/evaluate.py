@@ -1,0 +1,191 @@
+"""The coupled evaluator: designs (N x 16) -> motor -> trajectory -> cost.
+
+One batch function, :func:`evaluate`, serves the optimiser (large N), the explorer's
+sliders (N = 1, ``record=True`` for time histories), the CLI and the tests. It never
+raises on a bad design: every row gets a finite cost and a :class:`Reason`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from .cost import cost as cost_fn
+from .design import DESIGN_SPACE, Design
+from .mission import DEFAULT_MISSION, Mission
+from .motor import MOTOR_REASON_TEXT, MotorReason, MotorResult, evaluate_motor
+from .trajectory import BurnProfile, FlightReason, TrajectoryResult, fly
+
+FLIGHT_OFFSET = 10
+
+
+class Reason(IntEnum):
+    """Outcome of one design. 0 = feasible (reaches the orbit within every tolerance
+    and respects the 5 g limit). 1-8: the motor cannot work (:class:`MotorReason`);
+    11-18: the flight cannot be completed (:class:`FlightReason` + 10); 30-31: it
+    flies but misses the orbit or the acceleration limit."""
+
+    FEASIBLE = 0
+    OUT_OF_BOUNDS = MotorReason.OUT_OF_BOUNDS
+    T1_NOT_BEFORE_TB = MotorReason.T1_NOT_BEFORE_TB
+    NO_FLOW = MotorReason.NO_FLOW
+    OUTSIDE_TABLE = MotorReason.OUTSIDE_TABLE
+    J0_TOO_LARGE = MotorReason.J0_TOO_LARGE
+    EXIT_WIDER_THAN_CASE = MotorReason.EXIT_WIDER_THAN_CASE
+    MOTOR_NONFINITE = MotorReason.NONFINITE
+    MOTOR_NONPOSITIVE = MotorReason.NONPOSITIVE
+    FLIGHT_INVALID_INPUT = FLIGHT_OFFSET + FlightReason.INVALID_INPUT
+    NO_LIFTOFF = FLIGHT_OFFSET + FlightReason.NO_LIFTOFF
+    H_LO_NOT_REACHED = FLIGHT_OFFSET + FlightReason.H_LO_NOT_REACHED
+    PITCH_OVER_NOT_ENDED = FLIGHT_OFFSET + FlightReason.PITCH_OVER_NOT_ENDED
+    MASS_DEPLETED = FLIGHT_OFFSET + FlightReason.MASS_DEPLETED
+    HIT_SURFACE_POWERED = FLIGHT_OFFSET + FlightReason.HIT_SURFACE_POWERED
+    HIT_SURFACE_COAST = FLIGHT_OFFSET + FlightReason.HIT_SURFACE_COAST
+    FLIGHT_NONFINITE = FLIGHT_OFFSET + FlightReason.NON_FINITE
+    MISSES_ORBIT = 30
+    ACCELERATION_LIMIT = 31
+
+
+REASON_TEXT = {
+    Reason.FEASIBLE: "reaches the target orbit within every tolerance",
+    **{Reason(int(k)): v for k, v in MOTOR_REASON_TEXT.items() if k != MotorReason.OK},
+    Reason.FLIGHT_INVALID_INPUT: "the flight cannot start (invalid mass or burn profile)",
+    Reason.NO_LIFTOFF: "thrust-to-weight ratio at ignition is not above 1: no lift-off",
+    Reason.H_LO_NOT_REACHED: "the first burn ends before the stand-off altitude h_LO is reached",
+    Reason.PITCH_OVER_NOT_ENDED: "the first burn ends before the pitch-over is complete",
+    Reason.MASS_DEPLETED: "the vehicle runs out of mass (propellant flow exceeds m_0)",
+    Reason.HIT_SURFACE_POWERED: "the vehicle hits the lunar surface during a burn",
+    Reason.HIT_SURFACE_COAST: "the coast arc passes below the lunar surface",
+    Reason.FLIGHT_NONFINITE: "a non-finite number appeared in the trajectory",
+    Reason.MISSES_ORBIT: "flies, but misses the target orbit (altitude, speed or flight-path tolerance)",
+    Reason.ACCELERATION_LIMIT: "reaches the orbit but exceeds the 5 g axial acceleration limit",
+}
+
+
+def reason_text(code: int) -> str:
+    return REASON_TEXT[Reason(int(code))]
+
+
+@dataclass
+class Evaluation:
+    """Coupled results for N designs ((N,) arrays unless noted)."""
+
+    propellant: str
+    x: np.ndarray  #: (N, 16)
+    motor: MotorResult
+    flight: TrajectoryResult
+    lam: np.ndarray  #: payload ratio m_u / m_0
+    cost: np.ndarray  #: Eq. 34, or mission.infeasible_cost where the design cannot fly
+    meets_tolerances: np.ndarray  #: dh, dv, dtheta within tolerance
+    a_x_ok: np.ndarray
+    feasible: np.ndarray  #: flew, meets tolerances, a_x within limit
+    reason: np.ndarray  #: Reason codes
+    mission: Mission
+
+    @property
+    def n(self) -> int:
+        return self.x.shape[0]
+
+    def info(self) -> dict:
+        """Per-design diagnostics for the optimiser's iteration state."""
+        f = self.flight
+        return {"lambda": self.lam, "dh": f.dh, "dv": f.dv, "dtheta": f.dtheta, "a_x_max_g": f.a_x_max_g,
+                "feasible": self.feasible, "reason": self.reason, "m_0": self.motor.m_0}
+
+    def report(self, i: int = 0) -> dict:
+        """The ``evaluate --json`` object of design ``i`` (docs/cli.md)."""
+        rep = self.motor.report(i)
+        f = self.flight
+        rep.update({
+            "lambda": float(self.lam[i]), "cost": float(self.cost[i]),
+            "dh": float(f.dh[i]), "dv": float(f.dv[i]), "dtheta": float(f.dtheta[i]), "di": float(f.di[i]),
+            "dtheta_deg": float(np.degrees(f.dtheta[i])), "di_deg": float(np.degrees(f.di[i])),
+            "a_x_max_g": float(f.a_x_max_g[i]), "tvc_max_deg": float(f.tvc_max_deg[i]),
+            "v_i": float(f.v_i[i]), "v_f": float(f.v_f[i]), "dv_grav": float(f.dv_grav[i]),
+            "dv_mis": float(f.dv_mis[i]), "dv_prop": float(f.dv_prop[i]),
+            "h_f": float(f.h_f[i]), "fpa_f_deg": float(np.degrees(f.fpa_f[i])),
+            "periapsis_alt": float(f.periapsis_alt[i]), "apoapsis_alt": float(f.apoapsis_alt[i]),
+            "inclination_deg": float(np.degrees(f.inclination[i])), "t_LO": float(f.t_LO[i]),
+            "m_f_flight": float(f.m_f[i]),
+            "meets_tolerances": bool(self.meets_tolerances[i]), "a_x_ok": bool(self.a_x_ok[i]),
+            "feasible": bool(self.feasible[i]), "reason": Reason(int(self.reason[i])).name,
+            "reason_text": reason_text(self.reason[i]),
+            "design": Design.from_array(self.x[i], self.propellant).to_dict(),
+        })
+        return rep
+
+    def design(self, i: int = 0) -> Design:
+        return Design.from_array(self.x[i], self.propellant)
+
+
+def _profile(burn) -> BurnProfile:
+    return BurnProfile(duration=burn.duration, thrust=burn.thrust, mdot=burn.mdot)
+
+
+def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: bool = False) -> Evaluation:
+    """Evaluate N designs ((N, 16) array, :data:`DESIGN_SPACE` order) for ``propellant``.
+
+    ``record=True`` fills ``flight.history`` for design 0 (for the explorer and plots).
+    """
+    x = np.atleast_2d(np.array(x, dtype=float))
+    motor = evaluate_motor(x, propellant, payload=mission.payload)
+    b1, b2 = motor.ballistics.burn1, motor.ballistics.burn2
+    motor_ok = motor.reason == 0
+    # Rows whose motor failed fly a harmless stand-in (first good row or the unit centre):
+    # their result is discarded, but the batch stays one vectorised call.
+    with np.errstate(all="ignore"):
+        m0 = np.where(motor_ok & np.isfinite(motor.m_0), motor.m_0, mission.payload * 2.0)
+        flight = fly(motor.x if motor_ok.all() else _safe_x(motor.x, motor_ok, propellant),
+                     _profile(b1), _profile(b2), m0, mission=mission, record=record)
+        lam = np.where(motor_ok, mission.payload / m0, 0.0)
+        flew = motor_ok & (flight.reason == 0)
+        meets = flew & (flight.dh <= mission.tol_h) & (flight.dv <= mission.tol_v) & (
+            flight.dtheta <= mission.tol_theta)
+        a_x_ok = flight.a_x_max_g <= mission.a_x_limit_g
+        feasible = meets & a_x_ok
+        c = cost_fn(np.where(flew, lam, 1.0), flight.dh, flight.dv, flight.dtheta, mission)
+        c = np.where(flew & np.isfinite(c), np.minimum(c, mission.infeasible_cost), mission.infeasible_cost)
+    reason = np.where(~motor_ok, motor.reason,
+                      np.where(flight.reason != 0, FLIGHT_OFFSET + flight.reason,
+                               np.where(~meets, int(Reason.MISSES_ORBIT),
+                                        np.where(~a_x_ok, int(Reason.ACCELERATION_LIMIT), 0)))).astype(np.int64)
+    return Evaluation(propellant=motor.propellant, x=x, motor=motor, flight=flight, lam=lam, cost=c,
+                      meets_tolerances=meets, a_x_ok=a_x_ok, feasible=feasible, reason=reason, mission=mission)
+
+
+def _safe_x(x, ok, propellant):
+    """Replace rows whose motor failed by in-bounds values so the flight stays finite."""
+    lo, hi = DESIGN_SPACE.bounds(propellant)
+    xs = x.copy()
+    bad = ~ok
+    xs[bad] = np.where(np.isfinite(x[bad]), np.clip(x[bad], lo, hi), 0.5 * (lo + hi))
+    return xs
+
+
+def evaluate_design(design: Design, mission: Mission = DEFAULT_MISSION, record: bool = True) -> Evaluation:
+    """Validated single-design evaluation (ValueError names a bad variable)."""
+    design.validate()
+    return evaluate(design.to_array()[None, :], design.propellant, mission=mission, record=record)
+
+
+class AscentProblem:
+    """The optimisation problem of Sec. 3.4 for the PSOGA (and pygmo) optimisers."""
+
+    def __init__(self, propellant: str, mission: Mission = DEFAULT_MISSION):
+        self.propellant = propellant
+        self.mission = mission
+        self.lower, self.upper = DESIGN_SPACE.bounds(propellant)
+        self.names = DESIGN_SPACE.names
+
+    def evaluate(self, x: np.ndarray):
+        return _ProblemResult(evaluate(x, self.propellant, self.mission))
+
+    def __call__(self, x):  # plain batch cost
+        return self.evaluate(x).cost
+
+
+class _ProblemResult:
+    def __init__(self, ev: Evaluation):
+        self.cost = ev.cost
+        self.info = ev.info()
