@@ -1,0 +1,145 @@
+"""Reference ascent trajectory with scipy's DOP853, for tests and benchmarks only.
+
+Same dynamics (Eqs. 24-27), frames and guidance (Eqs. 28-32) as
+:func:`model.trajectory.fly`, but one design at a time, with continuous thrust and
+mass-flow callables and a tight adaptive integrator, phase by phase:
+
+* vertical rise with a terminal event at altitude h_LO (gives t_LO);
+* pitch-over, BLT and circularisation integrated between their exact boundaries;
+* the coast integrated numerically as well (a stronger check of the Kepler solution
+  than calling it), unless ``kepler_coast=True``.
+
+The loss integrals of Table 5 are carried as extra states, as in the fast path.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import kepler
+from .design import DESIGN_SPACE
+from .mission import DEFAULT_MISSION, Mission
+from .trajectory import _launch_frame
+
+
+def reference_fly(x_row, thrust_fn: Callable, mdot_fn: Callable, t_1: float, t_b: float, m0: float,
+                  mission: Mission = DEFAULT_MISSION, thrust2_fn: Callable | None = None,
+                  mdot2_fn: Callable | None = None, rtol: float = 1e-11, atol: float = 1e-9,
+                  kepler_coast: bool = False) -> dict:
+    """Fly one design with DOP853 and return its terminal state and losses.
+
+    Parameters
+    ----------
+    x_row : (16,) design (DESIGN_SPACE order; its t_1 column is ignored in favour of ``t_1``).
+    thrust_fn, mdot_fn : callables of the time since ignition of burn 1 [s] -> thrust [N],
+        mass flow [kg/s].
+    thrust2_fn, mdot2_fn : the same for burn 2 (time since its ignition); default: the
+        burn-1 callables evaluated from 0.
+    t_1, t_b : end of burn 1 and total burn time [s]; burn 2 lasts t_b - t_1.
+    m0 : lift-off mass [kg].
+
+    Returns
+    -------
+    dict with ``r_f``, ``v_f_vec`` (3,), ``h_f``, ``v_f``, ``fpa_f`` [rad], ``m_f``, ``t_LO``,
+    ``theta_blt_i``, ``dv_prop``, ``dv_mis``, ``dv_grav``, ``v_i``, ``inclination``.
+    """
+    x_row = np.asarray(x_row, dtype=float).reshape(-1)
+    col = lambda n: float(x_row[DESIGN_SPACE.index(n)])  # noqa: E731
+    h_LO, t_PO, t_co = col("h_LO"), col("t_PO"), col("t_co")
+    th_PO = np.radians(col("theta_PO_deg"))
+    th_f = np.radians(col("theta_blt_f_deg"))
+    xi = col("xi")
+    th_orb = np.radians(col("theta_orb_deg"))
+    t_2 = t_b - t_1
+    if not (t_2 > 0.0):
+        raise ValueError(f"t_b - t_1 = {t_2} s; allowed: > 0")
+    f2 = thrust2_fn or thrust_fn
+    md2 = mdot2_fn or mdot_fn
+    mu, R = mission.mu, mission.R_moon
+    up, horiz, r0, v0 = _launch_frame(mission)
+    kw = dict(method="DOP853", rtol=rtol, atol=atol)
+
+    def rhs(t, s, F, mdot, fhat):
+        r, v, m = s[0:3], s[3:6], s[6]
+        rn = np.linalg.norm(r)
+        g = -mu * r / rn**3
+        e = fhat(t, r, v)
+        aT = F / m
+        speed = np.linalg.norm(v)
+        cosa = e @ v / speed if speed > 0 else 1.0
+        return np.concatenate([v, g + aT * e, [-mdot, aT, aT * (cosa - 1.0), g @ v / speed]])
+
+    def fixed(theta_fn):
+        def fhat(t, r, v):
+            th = theta_fn(t)
+            return np.sin(th) * up + np.cos(th) * horiz
+        return fhat
+
+    def rtn(theta_fn):
+        def fhat(t, r, v):
+            rh = r / np.linalg.norm(r)
+            n = np.cross(r, v)
+            n /= np.linalg.norm(n)
+            th = theta_fn(t)
+            return np.sin(th) * rh + np.cos(th) * np.cross(n, rh)
+        return fhat
+
+    s = np.concatenate([r0, v0, [m0, 0.0, 0.0, 0.0]])
+
+    # vertical rise until h_LO (event)
+    vert = fixed(lambda t: 0.5 * np.pi)
+    ev = lambda t, s: np.linalg.norm(s[0:3]) - R - h_LO  # noqa: E731
+    ev.terminal, ev.direction = True, 1.0
+    sol = solve_ivp(lambda t, s: rhs(t, s, thrust_fn(t), mdot_fn(t), vert), (0.0, t_1), s, events=ev, **kw)
+    if sol.t_events[0].size == 0:
+        raise ValueError(f"h_LO = {h_LO} m is not reached before t_1 = {t_1} s")
+    t_LO = float(sol.t_events[0][0])
+    s = sol.y_events[0][0]
+
+    # pitch-over (Eq. 30)
+    th_po = lambda t: 0.5 * np.pi + (th_PO - 0.5 * np.pi) * (t - t_LO) / t_PO  # noqa: E731
+    po = fixed(th_po)
+    t_bi = t_LO + t_PO
+    sol = solve_ivp(lambda t, s: rhs(t, s, thrust_fn(t), mdot_fn(t), po), (t_LO, t_bi), s, **kw)
+    s = sol.y[:, -1]
+    rh = s[0:3] / np.linalg.norm(s[0:3])
+    theta_i = float(np.arcsin(np.clip(po(t_bi, s[0:3], s[3:6]) @ rh, -1.0, 1.0)))
+
+    # BLT (Eqs. 31-32)
+    kxi = mission.k_blt ** xi
+
+    def th_blt(t):
+        tau = (t - t_bi) / (t_1 - t_bi)
+        return np.arctan((kxi * np.tan(theta_i) + (np.tan(th_f) - kxi * np.tan(theta_i)) * tau)
+                         / (kxi + (1.0 - kxi) * tau))
+
+    blt = rtn(th_blt)
+    sol = solve_ivp(lambda t, s: rhs(t, s, thrust_fn(t), mdot_fn(t), blt), (t_bi, t_1), s, **kw)
+    s = sol.y[:, -1].copy()
+
+    # coast
+    speed0 = np.linalg.norm(s[3:6])
+    if kepler_coast or t_co == 0.0:
+        r1, v1 = kepler.propagate(s[0:3], s[3:6], t_co, mu)
+    else:
+        sol = solve_ivp(lambda t, q: np.concatenate([q[3:6], -mu * q[0:3] / np.linalg.norm(q[0:3]) ** 3]),
+                        (0.0, t_co), s[0:6], method="DOP853", rtol=1e-13, atol=1e-8)
+        r1, v1 = sol.y[0:3, -1], sol.y[3:6, -1]
+    s[0:3], s[3:6] = r1, v1
+    s[9] += np.linalg.norm(v1) - speed0
+
+    # circularisation burn at constant theta_orb
+    ins = rtn(lambda t: th_orb)
+    sol = solve_ivp(lambda t, s: rhs(t, s, f2(t), md2(t), ins), (0.0, t_2), s, **kw)
+    s = sol.y[:, -1]
+
+    r, v = s[0:3], s[3:6]
+    rn, vn = np.linalg.norm(r), np.linalg.norm(v)
+    el = kepler.conic(r[None], v[None], mu)
+    return {
+        "r_f": r, "v_f_vec": v, "h_f": rn - R, "v_f": vn, "fpa_f": float(np.arcsin(r @ v / (rn * vn))),
+        "m_f": s[6], "t_LO": t_LO, "theta_blt_i": theta_i, "dv_prop": s[7], "dv_mis": s[8], "dv_grav": s[9],
+        "v_i": float(np.linalg.norm(v0)), "inclination": float(el["inclination"][0]),
+    }
