@@ -11,24 +11,33 @@ solution of the implicit system
     c*      = eta_c* c*_CEA(p_c, O/F),  gamma = gamma_CEA   (Eqs. 6-7)
     p_h     = p_c (1 + 0.5 Gamma^2 J^2),  J = A_t / A_p     (Eq. 1)
 
-solved by a secant iteration on mdot_ox, warm-started from the previous stage. Thrust
-from Eqs. 8-9 with the exit pressure of the current expansion ratio (the exit area is
-fixed, the throat erodes by Eq. 10). States are advanced with classical RK4 on a
-uniform grid per burn, N designs at once.
+solved by a secant iteration on mdot_ox, warm-started from the previous RK4 stage.
+Thrust from Eqs. 8-9 with the exit pressure of the current expansion ratio (the exit
+area is fixed while the throat erodes by Eq. 10). Each burn is advanced with
+classical RK4 on a uniform grid; the port is integrated as w = D_p^(2n+1), which
+grows exactly linearly in time at constant mdot_ox (Eq. 3), so RK4 only sees the slow
+drift of mdot_ox.
 
 Ignition (burn 1): mdot_ox,0 is a design input, so p_c follows from Eq. 5 alone; the
 tank pressure is p_tk = f p_h,0 (f = 2.5 LOX, 3.5 H2O2) and Z = (p_tk - p_h,0)/mdot_ox,0^2.
 Re-ignition (burn 2, **inferred**, docs/motor.md): Z is kept and p_tk is re-set so that
 Eq. 2 gives mdot_ox,2 at re-ignition with the port and throat of the end of burn 1.
+
+Implementation: the per-design arithmetic is a numba-compiled scalar kernel run over
+the N designs in parallel (``prange``). It is the only implementation; N = 1 (the
+explorer) and N = 10^4 (the optimiser) run the same code. numba pays here because
+the implicit solve at every stage is many small operations: docs/benchmarks.md has
+the before/after figures against the earlier pure-numpy version.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 from .constants import BAR, G0, MM
-from .nozzle import vandenkerckhove
 from .propellants import CEATable, Propellant
 
 
@@ -49,6 +58,10 @@ class BallisticsSettings:
 OUTSIDE_TABLE = 1  #: p_c or O/F left the CEA table
 NO_FLOW = 2  #: tank pressure below head pressure (Eq. 2 has no real root)
 NONFINITE = 4  #: a non-finite number appeared
+
+# Row order of the history block written by the kernel.
+_FIELDS = ("thrust", "mdot_ox", "mdot_fu", "of", "p_c", "p_h", "D_t", "D_p", "eps", "cstar", "gamma", "isp",
+           "r_dot", "m_ox")
 
 
 @dataclass
@@ -88,199 +101,287 @@ class BallisticsResult:
     Z: np.ndarray  #: hydraulic resistance [Pa s^2/kg^2]
     J0: np.ndarray  #: throat-to-port area ratio at first ignition
     flags: np.ndarray  #: OR of the reason bits above, (N,)
-    p_c_range: tuple[np.ndarray, np.ndarray] = field(default=None)  #: min, max over both burns
-    of_range: tuple[np.ndarray, np.ndarray] = field(default=None)
+    p_c_range: tuple = field(default=None)  #: (min, max) over both burns [Pa]
+    of_range: tuple = field(default=None)  #: (min, max) over both burns
 
 
-class _Motor:
-    """Per-design constants and the implicit operating point, vectorised over N."""
+# ----------------------------------------------------------------------------------------
+# Scalar physics, compiled. ``tab`` is CEATable.kernel_args(); ``c`` the motor constants
+# (k_fu, a_m, n, A_e, eta_c*, eta_CF, s_dot0 factor, O/F_st) of one design.
+# ----------------------------------------------------------------------------------------
+@nb.njit(error_model="numpy", cache=True, inline="always")
+def _lookup(p, of, tab):
+    """(c*_CEA, gamma, Gamma^2): bilinear on the PCHIP-resampled table (CEATable.lookup)."""
+    lnp0, ihp, lnof0, ihof, nP, nOF, pmin, pmax, ofmin, ofmax, fc, fg, fG2 = tab
+    u = (math.log(min(max(p, pmin), pmax)) - lnp0) * ihp
+    v = (math.log(min(max(of, ofmin), ofmax)) - lnof0) * ihof
+    if not (u == u):  # NaN: read the first cell; the caller flags the design
+        u = 0.0
+    if not (v == v):
+        v = 0.0
+    i = min(int(u), nP - 2)
+    j = min(int(v), nOF - 2)
+    fu = u - i
+    fv = v - j
+    k = i * nOF + j
+    lo = fc[k] + fv * (fc[k + 1] - fc[k])
+    cs = lo + fu * (fc[k + nOF] + fv * (fc[k + nOF + 1] - fc[k + nOF]) - lo)
+    lo = fg[k] + fv * (fg[k + 1] - fg[k])
+    g = lo + fu * (fg[k + nOF] + fv * (fg[k + nOF + 1] - fg[k + nOF]) - lo)
+    lo = fG2[k] + fv * (fG2[k + 1] - fG2[k])
+    G2 = lo + fu * (fG2[k + nOF] + fv * (fG2[k + nOF + 1] - fG2[k + nOF]) - lo)
+    return cs, g, G2
+
+
+@nb.njit(error_model="numpy", cache=True, inline="always")
+def _gamma_fn2(g):
+    """Gamma(gamma)^2 of Eqs. 1 and 8."""
+    return g * (2.0 / (g + 1.0)) ** ((g + 1.0) / (g - 1.0))
+
+
+@nb.njit(error_model="numpy", cache=True)
+def _pressures(m_ox, D_p, A_t, J2, pc_guess, k_fu, n, eta_c, tab):
+    """Given mdot_ox and a p_c guess: (mdot_fu, O/F, c*, gamma, p_c, p_h, G^n).
+
+    Written with logarithms (G^n = exp(n ln G)) because the transcendental calls are
+    what this kernel spends its time on.
+    """
+    lnG = math.log(m_ox / (0.25 * math.pi * D_p * D_p))
+    Gn = math.exp(n * lnG)
+    m_fu = k_fu * D_p * Gn
+    of = m_ox / m_fu
+    cs, gam, G2 = _lookup(pc_guess, of, tab)
+    cs = eta_c * cs
+    p_c = (m_ox + m_fu) * cs / A_t
+    p_h = p_c * (1.0 + 0.5 * G2 * J2)
+    return m_fu, of, cs, gam, p_c, p_h, Gn
+
+
+@nb.njit(error_model="numpy", cache=True)
+def _solve_given_mdot(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
+    """Operating point with mdot_ox imposed (ignition): only c*(p_c) is implicit."""
+    A_t = 0.25 * math.pi * D_t * D_t
+    J2 = (D_t / D_p) ** 4
+    p_c = pc_guess
+    for _ in range(iters):
+        p_c = _pressures(m_ox, D_p, A_t, J2, p_c, k_fu, n, eta_c, tab)[4]
+    return _pressures(m_ox, D_p, A_t, J2, p_c, k_fu, n, eta_c, tab)
+
+
+@nb.njit(error_model="numpy", cache=True)
+def _solve(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, eta_c, tab):
+    """Operating point for a tank pressure: secant iteration on mdot_ox (Eq. 2)."""
+    A_t = 0.25 * math.pi * D_t * D_t
+    J2 = (D_t / D_p) ** 4
+    m0 = m_guess
+    out = _pressures(m0, D_p, A_t, J2, pc_guess, k_fu, n, eta_c, tab)
+    pc = out[4]
+    g0 = math.sqrt(max(p_tk - out[5], 0.0) / Z)
+    r0 = g0 - m0
+    m1 = g0
+    for _ in range(iters):
+        out = _pressures(m1, D_p, A_t, J2, pc, k_fu, n, eta_c, tab)
+        pc = out[4]
+        r1 = math.sqrt(max(p_tk - out[5], 0.0) / Z) - m1
+        den = r1 - r0
+        step = r1 * (m1 - m0) / den if abs(den) > 1e-300 else 0.0
+        m0, r0 = m1, r1
+        m1 = m1 - step
+    m1 = max(m1, 1e-9)
+    out = _pressures(m1, D_p, A_t, J2, pc, k_fu, n, eta_c, tab)
+    return m1, out, p_tk - out[5] < 0.0
+
+
+@nb.njit(error_model="numpy", cache=True)
+def _exit_state(D_t, gam, mach, A_e, iters):
+    """Exit Mach for the current expansion ratio (Newton on ln(A/A*), warm start), p_e/p_c."""
+    eps = A_e / (0.25 * math.pi * D_t * D_t)
+    gm1 = gam - 1.0
+    expo = (gam + 1.0) / (2.0 * gm1)
+    log_eps = math.log(eps)
+    for _ in range(iters):
+        m2 = mach * mach
+        base = 1.0 + 0.5 * gm1 * m2
+        f = -math.log(mach) + expo * math.log(2.0 / (gam + 1.0) * base) - log_eps
+        mach = max(mach * math.exp(-f * base / (m2 - 1.0)), 1.0 + 1e-6)
+    pe_pc = (1.0 + 0.5 * gm1 * mach * mach) ** (-gam / gm1)
+    return eps, mach, pe_pc
+
+
+@nb.njit(error_model="numpy", cache=True, inline="always")
+def _thrust_coefficient(gam, eps, pe_pc, eta_cf):
+    """Eq. 8 (vacuum)."""
+    return eta_cf * (math.sqrt(_gamma_fn2(gam)) * math.sqrt(
+        2.0 * gam / (gam - 1.0) * (1.0 - pe_pc ** ((gam - 1.0) / gam))) + eps * pe_pc)
+
+
+@nb.njit(error_model="numpy", cache=True, inline="always")
+def _erosion_rate(D_t, of, p_c, of_st, s_fac):
+    """Throat erosion rate, Eq. 10 [m/s] (the correlation is in mm/s with p_c in bar)."""
+    phi = of / of_st
+    pb = p_c / 1.0e5
+    bracket = (6.4392e-5 * phi ** -1.991 * math.exp(-3.1082 / phi + 1.84)
+               * pb ** (0.0535 * phi * phi - 0.2641 * phi + 1.0365))
+    return s_fac * (0.025 / D_t) ** 0.2 * bracket * 1.0e-3
+
+
+@nb.njit(error_model="numpy", cache=True, parallel=True)
+def _burn_kernel(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
+                 n, eta_c, eta_cf, of_st, s_fac, iters, iters0, mach_iters, tab, H, flags, ranges, end):
+    """One burn for N designs: RK4 on (w = D_p^(2n+1), D_t, m_ox); fills H[field, i, k]."""
+    N = D_p0.shape[0]
+    q = 2.0 * n + 1.0
+    inv_q = 1.0 / q
+    for i in nb.prange(N):
+        h = duration[i] / K
+        kf, am, ae, ptk, z = k_fu[i], a_m[i], A_e[i], p_tk[i], Z[i]
+        mg, pcg, mach = m_guess[i], pc_guess[i], mach_guess[i]
+        fl = 0
+        pcmin, pcmax, ofmin, ofmax = np.inf, -np.inf, np.inf, -np.inf
+        D_p, D_t = D_p0[i], D_t0[i]
+        w = D_p**q
+        m_burn = 0.0
+        dw = np.empty(4)
+        dt = np.empty(4)
+        dm = np.empty(4)
+        for k in range(K + 1):
+            for st in range(4 if k < K else 1):
+                if st == 0:
+                    Dp_s, Dt_s = D_p, D_t
+                elif st == 3:
+                    Dp_s, Dt_s = (w + h * dw[2]) ** inv_q, D_t + h * dt[2]
+                else:
+                    Dp_s, Dt_s = (w + 0.5 * h * dw[st - 1]) ** inv_q, D_t + 0.5 * h * dt[st - 1]
+                m_ox, out, noflow = _solve(Dp_s, Dt_s, ptk, z, mg, pcg, iters0 if k == 0 and st == 0 else iters,
+                                           kf, n, eta_c, tab)
+                m_fu, of, cs, gam, p_c, p_h, Gn = out
+                mg, pcg = m_ox, p_c
+                if noflow:
+                    fl |= 2
+                pcmin = min(pcmin, p_c)
+                pcmax = max(pcmax, p_c)
+                ofmin = min(ofmin, of)
+                ofmax = max(ofmax, of)
+                r_dot = am * Gn
+                dDp = 2.0 * r_dot
+                dw[st] = q * Dp_s ** (q - 1.0) * dDp
+                dt[st] = 2.0 * _erosion_rate(Dt_s, of, p_c, of_st, s_fac)
+                dm[st] = m_ox
+                if st == 0:  # node value: record the history
+                    eps, mach, pe_pc = _exit_state(Dt_s, gam, mach, ae, mach_iters)
+                    cf = _thrust_coefficient(gam, eps, pe_pc, eta_cf)
+                    mdot = m_ox + m_fu
+                    F = mdot * cs * cf
+                    H[0, i, k] = F
+                    H[1, i, k] = m_ox
+                    H[2, i, k] = m_fu
+                    H[3, i, k] = of
+                    H[4, i, k] = p_c
+                    H[5, i, k] = p_h
+                    H[6, i, k] = Dt_s
+                    H[7, i, k] = Dp_s
+                    H[8, i, k] = eps
+                    H[9, i, k] = cs
+                    H[10, i, k] = gam
+                    H[11, i, k] = F / (mdot * 9.80665)
+                    H[12, i, k] = r_dot
+                    H[13, i, k] = m_burn
+            if k < K:
+                c = h / 6.0
+                w = w + c * (dw[0] + 2.0 * dw[1] + 2.0 * dw[2] + dw[3])
+                D_p = w**inv_q
+                D_t = D_t + c * (dt[0] + 2.0 * dt[1] + 2.0 * dt[2] + dt[3])
+                m_burn = m_burn + c * (dm[0] + 2.0 * dm[1] + 2.0 * dm[2] + dm[3])
+        flags[i] = fl
+        ranges[0, i] = pcmin
+        ranges[1, i] = pcmax
+        ranges[2, i] = ofmin
+        ranges[3, i] = ofmax
+        end[0, i] = mg
+        end[1, i] = pcg
+        end[2, i] = mach
+
+
+@nb.njit(error_model="numpy", cache=True, parallel=True)
+def _ignite_kernel(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab, out):
+    """Operating point at an ignition with imposed mdot_ox, N designs: out rows (p_c, p_h, gamma)."""
+    for i in nb.prange(D_p.shape[0]):
+        r = _solve_given_mdot(m_ox[i], D_p[i], D_t[i], pc_guess[i], iters, k_fu[i], n, eta_c, tab)
+        out[0, i] = r[4]
+        out[1, i] = r[5]
+        out[2, i] = r[3]
+
+
+@nb.njit(error_model="numpy", cache=True)
+def _exit_mach_cold(eps, gam):
+    """Supersonic exit Mach from scratch (ignition), 30 Newton steps from M = 3."""
+    mach = 3.0
+    gm1 = gam - 1.0
+    expo = (gam + 1.0) / (2.0 * gm1)
+    log_eps = math.log(max(eps, 1.0 + 1e-9))
+    for _ in range(30):
+        m2 = mach * mach
+        base = 1.0 + 0.5 * gm1 * m2
+        f = -math.log(mach) + expo * math.log(2.0 / (gam + 1.0) * base) - log_eps
+        mach = max(mach * math.exp(-f * base / (m2 - 1.0)), 1.0 + 1e-6)
+    return mach
+
+
+class MotorConstants:
+    """Per-design constants of Eqs. 3-10, (N,) arrays, shared by the kernels and the
+    reference integrator."""
 
     def __init__(self, prop: Propellant, table: CEATable, s: BallisticsSettings, L_g, a, D_e):
         self.prop, self.table, self.s = prop, table, s
-        self.n = prop.n
-        # mdot_fu = k_fu * D_p * G^n with r_dot in mm/s -> m/s (Eqs. 3-4)
-        self.k_fu = prop.rho_fu * L_g * np.pi * a * MM
-        self.a_m = a * MM
-        self.A_e = 0.25 * np.pi * D_e**2
-        self.eps_s0 = prop.s_dot0_mm_s / 1.0e-4  # Eq. 10 prefactor (s_dot0 in mm/s)
+        self.n = float(prop.n)
+        self.k_fu = np.ascontiguousarray(prop.rho_fu * L_g * np.pi * a * MM, dtype=float)  # mdot_fu = k_fu D_p G^n
+        self.a_m = np.ascontiguousarray(a * MM, dtype=float)  # r_dot [m/s] = a_m G^n
+        self.A_e = np.ascontiguousarray(0.25 * np.pi * D_e**2, dtype=float)
+        self.s_fac = prop.s_dot0_mm_s / 1.0e-4  # Eq. 10 prefactor (s_dot0 in mm/s)
+        self.of_st = float(prop.of_st)
+        self.tab = table.kernel_args()
 
-    def flows(self, m_ox, D_p):
-        A_p = 0.25 * np.pi * D_p * D_p
-        G = m_ox / A_p
-        Gn = G**self.n
-        m_fu = self.k_fu * D_p * Gn
-        return m_fu, Gn
+    def fuel_flow(self, m_ox, D_p):
+        """Eqs. 3-4: mdot_fu [kg/s] for arrays of mdot_ox [kg/s] and D_p [m]."""
+        return self.k_fu * D_p * (m_ox / (0.25 * np.pi * D_p**2)) ** self.n
 
-    def pressures(self, m_ox, D_p, A_t, J2, p_c_guess):
-        """One update: given mdot_ox and a p_c guess -> (mdot_fu, O/F, c*, gamma, p_c, p_h)."""
-        m_fu, Gn = self.flows(m_ox, D_p)
-        of = m_ox / m_fu
-        cs, gam = self.table.lookup(p_c_guess, of)
-        cs = self.s.eta_cstar * cs
-        p_c = (m_ox + m_fu) * cs / A_t
-        Gam = vandenkerckhove(gam)
-        p_h = p_c * (1.0 + 0.5 * Gam * Gam * J2)
-        return m_fu, of, cs, gam, p_c, p_h, Gn
+    def ignite(self, m_ox, D_p, D_t, pc_guess, iters):
+        out = np.empty((3, D_p.shape[0]))
+        _ignite_kernel(np.ascontiguousarray(m_ox, dtype=float), np.ascontiguousarray(D_p, dtype=float),
+                       np.ascontiguousarray(D_t, dtype=float), np.ascontiguousarray(pc_guess, dtype=float),
+                       iters, self.k_fu, self.n, self.s.eta_cstar, self.tab, out)
+        return out[0], out[1], out[2]
 
-    def solve_given_mdot(self, m_ox, D_p, D_t, p_c_guess, iterations):
-        """Operating point when mdot_ox is imposed (at ignition): only c*(p_c) is implicit."""
-        A_t = 0.25 * np.pi * D_t * D_t
-        J2 = (D_t / D_p) ** 4
-        p_c = p_c_guess
-        for _ in range(iterations):
-            m_fu, of, cs, gam, p_c, p_h, Gn = self.pressures(m_ox, D_p, A_t, J2, p_c)
-        return self.pressures(m_ox, D_p, A_t, J2, p_c)
-
-    def solve(self, D_p, D_t, p_tk, Z, m_guess, p_c_guess, iterations):
-        """Operating point for a given tank pressure: secant iteration on mdot_ox."""
-        A_t = 0.25 * np.pi * D_t * D_t
-        J2 = (D_t / D_p) ** 4
-
-        def g(m, pc):
-            out = self.pressures(m, D_p, A_t, J2, pc)
-            dp = np.maximum(p_tk - out[5], 0.0)
-            return np.sqrt(dp / Z), out[4]
-
-        m0 = m_guess
-        g0, pc = g(m0, p_c_guess)
-        r0 = g0 - m0
-        m1 = g0
-        for _ in range(iterations):
-            g1, pc = g(m1, pc)
-            r1 = g1 - m1
-            den = r1 - r0
-            safe = np.abs(den) > 1e-300
-            step = np.where(safe, r1 * (m1 - m0) / np.where(safe, den, 1.0), 0.0)
-            m0, r0 = m1, r1
-            m1 = m1 - step
-        m1 = np.maximum(m1, 1e-9)
-        out = self.pressures(m1, D_p, A_t, J2, pc)
-        return (m1,) + out, p_tk - out[5] < 0.0
-
-    def exit_state(self, D_t, gam, mach_guess):
-        """Exit Mach for the current expansion ratio (Newton, warm start) and p_e/p_c."""
-        eps = self.A_e / (0.25 * np.pi * D_t * D_t)
-        gm1 = gam - 1.0
-        expo = (gam + 1.0) / (2.0 * gm1)
-        log_eps = np.log(eps)
-        m = mach_guess
-        for _ in range(self.s.mach_iterations):
-            m2 = m * m
-            base = 1.0 + 0.5 * gm1 * m2
-            f = -np.log(m) + expo * np.log(2.0 / (gam + 1.0) * base) - log_eps
-            m = np.maximum(m * np.exp(-f * base / (m2 - 1.0)), 1.0 + 1e-6)
-        pe_pc = (1.0 + 0.5 * gm1 * m * m) ** (-gam / gm1)
-        return eps, m, pe_pc
-
-    def thrust_coefficient(self, gam, eps, pe_pc):
-        Gam = vandenkerckhove(gam)
-        return self.s.eta_cf * (
-            Gam * np.sqrt(2.0 * gam / (gam - 1.0) * (1.0 - pe_pc ** ((gam - 1.0) / gam))) + eps * pe_pc
-        )
+    def operating_point(self, i, D_p, D_t, p_tk, Z, m_guess, pc_guess, iters):
+        """Scalar operating point of design ``i`` (reference integrator)."""
+        m_ox, out, noflow = _solve(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, self.k_fu[i], self.n,
+                                   self.s.eta_cstar, self.tab)
+        return (m_ox,) + tuple(out) + (noflow,)
 
     def erosion_rate(self, D_t, of, p_c):
-        """Throat erosion rate, Eq. 10 [m/s] (correlation in mm/s with p_c in bar)."""
-        phi = of / self.prop.of_st
-        pb = p_c / BAR
-        bracket = (
-            6.4392e-5
-            * phi**-1.991
-            * np.exp(-3.1082 / phi + 1.84)
-            * pb ** (0.0535 * phi * phi - 0.2641 * phi + 1.0365)
-        )
-        return self.eps_s0 * (0.025 / D_t) ** 0.2 * bracket * MM
+        return _erosion_rate(D_t, of, p_c, self.of_st, self.s_fac)
+
+    def thrust(self, i, D_t, gam, cs, mdot):
+        mach = _exit_mach_cold(self.A_e[i] / (0.25 * np.pi * D_t * D_t), gam)
+        eps, mach, pe = _exit_state(D_t, gam, mach, self.A_e[i], 5)
+        return mdot * cs * _thrust_coefficient(gam, eps, pe, self.s.eta_cf)
 
 
-def _run_burn(motor: _Motor, D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, steps):
-    """Integrate one burn with RK4; returns the BurnHistory and end-state guesses."""
-    s = motor.s
+def _run_burn(mc: MotorConstants, D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, steps):
     N = D_p0.shape[0]
-    K = steps
-    h = duration / K
-    shape = (N, K + 1)
-    H = {k: np.empty(shape) for k in (
-        "thrust", "mdot_ox", "mdot_fu", "of", "p_c", "p_h", "D_t", "D_p", "eps", "cstar", "gamma", "isp", "r_dot", "m_ox")}
+    K = int(steps)
+    H = np.empty((len(_FIELDS), N, K + 1))
     flags = np.zeros(N, dtype=np.int64)
-    pc_min = np.full(N, np.inf)
-    pc_max = np.full(N, -np.inf)
-    of_min = np.full(N, np.inf)
-    of_max = np.full(N, -np.inf)
-    guess = {"m": m_guess, "pc": pc_guess, "mach": mach_guess}
-    table = motor.table
-
-    def rhs(D_p, D_t, record=None, iterations=s.secant_iterations):
-        nonlocal flags, pc_min, pc_max, of_min, of_max
-        (m_ox, m_fu, of, cs, gam, p_c, p_h, Gn), noflow = motor.solve(
-            D_p, D_t, p_tk, Z, guess["m"], guess["pc"], iterations)
-        guess["m"], guess["pc"] = m_ox, p_c
-        r_dot = motor.a_m * Gn
-        s_dot = motor.erosion_rate(D_t, of, p_c)
-        flags |= np.where(noflow, NO_FLOW, 0)
-        pc_min = np.minimum(pc_min, p_c)
-        pc_max = np.maximum(pc_max, p_c)
-        of_min = np.minimum(of_min, of)
-        of_max = np.maximum(of_max, of)
-        if record is not None:
-            eps, mach, pe_pc = motor.exit_state(D_t, gam, guess["mach"])
-            guess["mach"] = mach
-            cf = motor.thrust_coefficient(gam, eps, pe_pc)
-            mdot = m_ox + m_fu
-            F = mdot * cs * cf
-            k = record
-            H["thrust"][:, k] = F
-            H["mdot_ox"][:, k] = m_ox
-            H["mdot_fu"][:, k] = m_fu
-            H["of"][:, k] = of
-            H["p_c"][:, k] = p_c
-            H["p_h"][:, k] = p_h
-            H["D_t"][:, k] = D_t
-            H["D_p"][:, k] = D_p
-            H["eps"][:, k] = eps
-            H["cstar"][:, k] = cs
-            H["gamma"][:, k] = gam
-            H["isp"][:, k] = F / (mdot * G0)
-            H["r_dot"][:, k] = r_dot
-        return 2.0 * r_dot, 2.0 * s_dot, m_ox
-
-    # Integrate w = D_p^(2n+1) instead of D_p: with constant mdot_ox, Eq. 3 gives
-    # w(t) linear in t exactly, so RK4 only sees the slow drift of mdot_ox.
-    q = 2.0 * motor.n + 1.0
-    inv_q = 1.0 / q
-    w_p = D_p0**q
-    D_p, D_t = D_p0.copy(), D_t0.copy()
-    m_burned = np.zeros(N)
-    first_iters = s.ignition_iterations
-
-    def dw(D_p, k):
-        return q * D_p ** (q - 1.0) * k[0]
-
-    for k in range(K):
-        H["m_ox"][:, k] = m_burned
-        k1 = rhs(D_p, D_t, record=k, iterations=first_iters)
-        first_iters = s.secant_iterations
-        w1 = dw(D_p, k1)
-        D2 = (w_p + 0.5 * h * w1) ** inv_q
-        k2 = rhs(D2, D_t + 0.5 * h * k1[1])
-        w2 = dw(D2, k2)
-        D3 = (w_p + 0.5 * h * w2) ** inv_q
-        k3 = rhs(D3, D_t + 0.5 * h * k2[1])
-        w3 = dw(D3, k3)
-        D4 = (w_p + h * w3) ** inv_q
-        k4 = rhs(D4, D_t + h * k3[1])
-        w4 = dw(D4, k4)
-        c = h / 6.0
-        w_p = w_p + c * (w1 + 2.0 * w2 + 2.0 * w3 + w4)
-        D_p = w_p**inv_q
-        D_t = D_t + c * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        m_burned = m_burned + c * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-    H["m_ox"][:, K] = m_burned
-    rhs(D_p, D_t, record=K)
-    t = h[:, None] * np.arange(K + 1)[None, :]
-    lo, hi = (pc_min, pc_max), (of_min, of_max)
-    outside = ~(table.inside(pc_min, of_min) & table.inside(pc_max, of_max))
-    flags |= np.where(outside, OUTSIDE_TABLE, 0)
-    hist = BurnHistory(t=t, p_tk=p_tk, **H)
-    return hist, flags, lo, hi, guess
+    ranges = np.empty((4, N))
+    end = np.empty((3, N))
+    f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    s = mc.s
+    _burn_kernel(f(D_p0), f(D_t0), f(duration), f(p_tk), f(Z), f(m_guess), f(pc_guess), f(mach_guess), K,
+                 mc.k_fu, mc.a_m, mc.A_e, mc.n, s.eta_cstar, s.eta_cf, mc.of_st, mc.s_fac, s.secant_iterations,
+                 s.ignition_iterations, s.mach_iterations, mc.tab, H, flags, ranges, end)
+    t = (duration / K)[:, None] * np.arange(K + 1)[None, :]
+    hist = BurnHistory(t=t, p_tk=p_tk, **{name: H[j] for j, name in enumerate(_FIELDS)})
+    return hist, flags, ranges, end
 
 
 def simulate(prop: Propellant, table: CEATable, x: dict, settings: BallisticsSettings = BallisticsSettings()) -> BallisticsResult:
@@ -291,37 +392,47 @@ def simulate(prop: Propellant, table: CEATable, x: dict, settings: BallisticsSet
     x : mapping of (N,) arrays with keys L_g, D_p0, D_t0, eps_0, mdot_ox0, mdot_ox2, a,
         t_b, t_1 (SI; `a` in mm/s (m^2 s/kg)^n).
     """
-    L_g, D_p0, D_t0 = x["L_g"], x["D_p0"], x["D_t0"]
+    D_p0 = np.ascontiguousarray(x["D_p0"], dtype=float)
+    D_t0 = np.ascontiguousarray(x["D_t0"], dtype=float)
     D_e = D_t0 * np.sqrt(x["eps_0"])
-    motor = _Motor(prop, table, settings, L_g, x["a"], D_e)
+    mc = MotorConstants(prop, table, settings, x["L_g"], x["a"], D_e)
     N = D_p0.shape[0]
     # -- first ignition: mdot_ox,0 imposed; c*(p_c) the only implicit dependence (Eq. 5)
-    pc_guess = np.full(N, 5.0 * BAR)
-    m0 = x["mdot_ox0"]
-    _, of0, cs0, gam0, p_c0, p_h0, _ = motor.solve_given_mdot(m0, D_p0, D_t0, pc_guess, settings.ignition_iterations)
+    m0 = np.ascontiguousarray(x["mdot_ox0"], dtype=float)
+    p_c0, p_h0, gam0 = mc.ignite(m0, D_p0, D_t0, np.full(N, 5.0 * BAR), settings.ignition_iterations)
     p_tk1 = prop.tank_pressure_factor * p_h0
     Z = (p_tk1 - p_h0) / (m0 * m0)
     J0 = (D_t0 / D_p0) ** 2
-    mach0 = np.full(N, 4.0)
-    from .nozzle import exit_mach
-
-    mach0 = exit_mach(x["eps_0"], gam0)
-    b1, f1, pc1, of1, g1 = _run_burn(motor, D_p0, D_t0, x["t_1"], p_tk1, Z, m0, p_c0, mach0, settings.steps_burn1)
+    mach0 = _exit_mach_vec(np.asarray(x["eps_0"], float), gam0)
+    b1, f1, r1, e1 = _run_burn(mc, D_p0, D_t0, x["t_1"], p_tk1, Z, m0, p_c0, mach0, settings.steps_burn1)
     # -- second ignition: same Z, tank pressure re-set for mdot_ox,2 (inferred)
     D_p1, D_t1 = b1.D_p[:, -1], b1.D_t[:, -1]
-    m2 = x["mdot_ox2"]
-    _, _, _, _, p_c2, p_h2, _ = motor.solve_given_mdot(m2, D_p1, D_t1, b1.p_c[:, -1], settings.ignition_iterations)
+    m2 = np.ascontiguousarray(x["mdot_ox2"], dtype=float)
+    p_c2, p_h2, _ = mc.ignite(m2, D_p1, D_t1, b1.p_c[:, -1], settings.ignition_iterations)
     p_tk2 = p_h2 + Z * m2 * m2
     t2 = np.maximum(x["t_b"] - x["t_1"], 1e-6)  # t_1 >= t_b is flagged by the motor model
-    b2, f2, pc2, of2, _ = _run_burn(motor, D_p1, D_t1, t2, p_tk2, Z, m2, p_c2, g1["mach"], settings.steps_burn2)
+    b2, f2, r2, _ = _run_burn(mc, D_p1, D_t1, t2, p_tk2, Z, m2, p_c2, e1[2], settings.steps_burn2)
     flags = f1 | f2
-    finite = np.ones(N, bool)
+    pc_lo, pc_hi = np.minimum(r1[0], r2[0]), np.maximum(r1[1], r2[1])
+    of_lo, of_hi = np.minimum(r1[2], r2[2]), np.maximum(r1[3], r2[3])
+    outside = ~(table.inside(pc_lo, of_lo) & table.inside(pc_hi, of_hi))
+    flags |= np.where(outside, OUTSIDE_TABLE, 0)
+    finite = np.isfinite(Z)
     for b in (b1, b2):
         for arr in (b.thrust, b.mdot_ox, b.mdot_fu, b.p_c, b.D_p, b.D_t):
             finite &= np.isfinite(arr).all(axis=1)
-    flags |= np.where(finite & np.isfinite(Z), 0, NONFINITE)
-    return BallisticsResult(
-        burn1=b1, burn2=b2, Z=Z, J0=J0, flags=flags,
-        p_c_range=(np.minimum(pc1[0], pc2[0]), np.maximum(pc1[1], pc2[1])),
-        of_range=(np.minimum(of1[0], of2[0]), np.maximum(of1[1], of2[1])),
-    )
+    flags |= np.where(finite, 0, NONFINITE)
+    return BallisticsResult(burn1=b1, burn2=b2, Z=Z, J0=J0, flags=flags, p_c_range=(pc_lo, pc_hi),
+                            of_range=(of_lo, of_hi))
+
+
+@nb.njit(error_model="numpy", cache=True, parallel=True)
+def _exit_mach_vec_kernel(eps, gam, out):
+    for i in nb.prange(eps.shape[0]):
+        out[i] = _exit_mach_cold(eps[i], gam[i])
+
+
+def _exit_mach_vec(eps, gam):
+    out = np.empty(eps.shape[0])
+    _exit_mach_vec_kernel(np.ascontiguousarray(eps), np.ascontiguousarray(gam), out)
+    return out

@@ -226,8 +226,18 @@ class CEATable:
         self._dense = np.stack(dense, axis=-1)  # (DENSE_P, DENSE_OF, 2)
         self._flat_c = np.ascontiguousarray(self._dense[..., 0]).ravel()
         self._flat_g = np.ascontiguousarray(self._dense[..., 1]).ravel()
+        g = self._flat_g
+        # Gamma(gamma)^2 of Eqs. 1 and 8 on the same dense grid: the compiled kernel reads it
+        # instead of evaluating a power at every stage.
+        self._flat_G2 = g * (2.0 / (g + 1.0)) ** ((g + 1.0) / (g - 1.0))
         self._hp = (self._dlnp[-1] - self._dlnp[0]) / (self.DENSE_P - 1)
         self._hof = (self._dlnof[-1] - self._dlnof[0]) / (self.DENSE_OF - 1)
+
+    def kernel_args(self) -> tuple:
+        """The dense table as a flat tuple for the compiled ballistics kernel."""
+        return (float(self._dlnp[0]), 1.0 / self._hp, float(self._dlnof[0]), 1.0 / self._hof,
+                int(self.DENSE_P), int(self.DENSE_OF), self.p_min, self.p_max, self.of_min, self.of_max,
+                self._flat_c, self._flat_g, self._flat_G2)
 
     def inside(self, p_c, of):
         """Boolean mask: state inside the tabulated range."""
@@ -242,8 +252,8 @@ class CEATable:
         u = (np.log(np.clip(p_c, self.p_min, self.p_max)) - self._dlnp[0]) * (1.0 / self._hp)
         v = (np.log(np.clip(of, self.of_min, self.of_max)) - self._dlnof[0]) * (1.0 / self._hof)
         # NaN states (flagged by the caller) read the first cell instead of a wild index
-        u[np.isnan(u)] = 0.0
-        v[np.isnan(v)] = 0.0
+        u = np.where(np.isnan(u), 0.0, u)
+        v = np.where(np.isnan(v), 0.0, v)
         i = np.minimum(u.astype(np.intp), self.DENSE_P - 2)
         j = np.minimum(v.astype(np.intp), self.DENSE_OF - 2)
         fu = u - i

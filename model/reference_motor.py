@@ -1,9 +1,9 @@
 """High-accuracy REFERENCE integration of the motor ODE (tests and benchmarks only).
 
-Same physics as :mod:`model.ballistics` (it calls the same operating-point solver,
-fully converged), integrated with scipy's ``solve_ivp`` (DOP853, rtol 1e-11) in the
-plain state (D_p, D_t, m_ox burned). It checks the fast fixed-grid RK4 path; nothing
-in the program's normal flow calls it.
+Same physics as :mod:`model.ballistics` (it calls the same compiled operating-point
+solver, fully converged), integrated with scipy's ``solve_ivp`` (DOP853) in the plain
+state (D_p, D_t, m_ox burned) instead of the fast path's fixed-grid RK4 on
+D_p^(2n+1). Nothing in the program's normal flow calls it.
 """
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from scipy.integrate import solve_ivp
 
 from . import ballistics as bl
 from .design import DESIGN_SPACE
-from .nozzle import exit_mach
 from .propellants import get_propellant, load_table
 
 
@@ -21,49 +20,42 @@ def reference_motor(x_row, propellant: str, settings: bl.BallisticsSettings = bl
     """Integrate both burns of one design; returns a dict of end states and callables.
 
     Keys: ``D_p_end1``, ``D_t_end1``, ``m_ox1``, ``D_p_end``, ``D_t_end``, ``m_ox``
-    (total oxidizer burned), ``thrust1``/``mdot1``/``thrust2``/``mdot2`` (callables of
-    the time since that burn's ignition, evaluated from the dense output), ``Z``,
-    ``p_tk1``, ``p_tk2``.
+    (total oxidizer burned), ``m_fu``, ``thrust1``/``mdot1``/``thrust2``/``mdot2``
+    (vectorised callables of the time since that burn's ignition, from the dense
+    output), ``Z``, ``p_tk1``, ``p_tk2``.
     """
     prop = get_propellant(propellant)
-    table = load_table(prop.name)
     x = np.asarray(x_row, float).reshape(1, -1)
     col = {n: DESIGN_SPACE.column(x, n).copy() for n in DESIGN_SPACE.names}
-    one = lambda v: np.atleast_1d(np.asarray(v, float))  # noqa: E731
     D_e = col["D_t0"] * np.sqrt(col["eps_0"])
-    m = bl._Motor(prop, table, settings, col["L_g"], col["a"], D_e)
+    mc = bl.MotorConstants(prop, load_table(prop.name), settings, col["L_g"], col["a"], D_e)
     iters = 40
-    _, of0, cs0, gam0, p_c0, p_h0, _ = m.solve_given_mdot(col["mdot_ox0"], col["D_p0"], col["D_t0"],
-                                                          np.full(1, 5e5), iters)
-    p_tk1 = prop.tank_pressure_factor * p_h0
-    Z = (p_tk1 - p_h0) / col["mdot_ox0"] ** 2
-    state = {"m": col["mdot_ox0"].copy(), "pc": p_c0.copy(), "mach": exit_mach(col["eps_0"], gam0)}
+    p_c0, p_h0, _ = mc.ignite(col["mdot_ox0"], col["D_p0"], col["D_t0"], np.full(1, 5e5), iters)
+    p_tk1 = float(prop.tank_pressure_factor * p_h0[0])
+    Z = float((p_tk1 - p_h0[0]) / col["mdot_ox0"][0] ** 2)
+    state = {"m": float(col["mdot_ox0"][0]), "pc": float(p_c0[0])}
 
     def op(D_p, D_t, p_tk):
-        (m_ox, m_fu, of, cs, gam, p_c, p_h, Gn), _ = m.solve(one(D_p), one(D_t), p_tk, Z, state["m"],
-                                                             state["pc"], iters)
+        m_ox, m_fu, of, cs, gam, p_c, p_h, Gn, _ = mc.operating_point(0, D_p, D_t, p_tk, Z, state["m"],
+                                                                      state["pc"], iters)
         state["m"], state["pc"] = m_ox, p_c
         return m_ox, m_fu, of, cs, gam, p_c, Gn
 
     def rhs(p_tk):
         def f(t, y):
             m_ox, m_fu, of, cs, gam, p_c, Gn = op(y[0], y[1], p_tk)
-            return [2.0 * m.a_m[0] * Gn[0], 2.0 * m.erosion_rate(one(y[1]), of, p_c)[0], m_ox[0]]
+            return [2.0 * mc.a_m[0] * Gn, 2.0 * mc.erosion_rate(y[1], of, p_c), m_ox]
         return f
 
-    def thrust_fn(sol, p_tk):
+    def sampler(sol, p_tk):
         def F(t):
             t = np.atleast_1d(t)
             out_F, out_m = np.empty(t.size), np.empty(t.size)
             for i, ti in enumerate(t):
                 y = sol.sol(ti)
                 m_ox, m_fu, of, cs, gam, p_c, Gn = op(y[0], y[1], p_tk)
-                eps = m.A_e / (0.25 * np.pi * y[1] ** 2)
-                mach = exit_mach(eps, gam, iterations=30)
-                pe = (1.0 + 0.5 * (gam - 1.0) * mach**2) ** (-gam / (gam - 1.0))
-                cf = m.thrust_coefficient(gam, eps, pe)
-                out_F[i] = ((m_ox + m_fu) * cs * cf)[0]
-                out_m[i] = (m_ox + m_fu)[0]
+                out_F[i] = mc.thrust(0, y[1], gam, cs, m_ox + m_fu)
+                out_m[i] = m_ox + m_fu
             return out_F, out_m
         return F
 
@@ -72,18 +64,18 @@ def reference_motor(x_row, propellant: str, settings: bl.BallisticsSettings = bl
     s1 = solve_ivp(rhs(p_tk1), (0.0, t1), [col["D_p0"][0], col["D_t0"][0], 0.0], method="DOP853",
                    rtol=rtol, atol=1e-14, dense_output=True)
     D_p1, D_t1, mox1 = s1.y[:, -1]
-    _, _, _, _, p_c2, p_h2, _ = m.solve_given_mdot(col["mdot_ox2"], one(D_p1), one(D_t1), state["pc"], iters)
-    p_tk2 = p_h2 + Z * col["mdot_ox2"] ** 2
-    state["m"] = col["mdot_ox2"].copy()
+    p_c2, p_h2, _ = mc.ignite(col["mdot_ox2"], np.array([D_p1]), np.array([D_t1]), np.array([state["pc"]]), iters)
+    p_tk2 = float(p_h2[0] + Z * col["mdot_ox2"][0] ** 2)
+    state["m"] = float(col["mdot_ox2"][0])
     s2 = solve_ivp(rhs(p_tk2), (0.0, t2), [D_p1, D_t1, 0.0], method="DOP853", rtol=rtol, atol=1e-14,
                    dense_output=True)
     D_p2, D_t2, mox2 = s2.y[:, -1]
-    F1, F2 = thrust_fn(s1, p_tk1), thrust_fn(s2, p_tk2)
+    F1, F2 = sampler(s1, p_tk1), sampler(s2, p_tk2)
     return {
         "D_p_end1": D_p1, "D_t_end1": D_t1, "m_ox1": mox1,
         "D_p_end": D_p2, "D_t_end": D_t2, "m_ox": mox1 + mox2,
         "m_fu": prop.rho_fu * col["L_g"][0] * 0.25 * np.pi * (D_p2**2 - col["D_p0"][0] ** 2),
         "thrust1": lambda t: F1(t)[0], "mdot1": lambda t: F1(t)[1],
         "thrust2": lambda t: F2(t)[0], "mdot2": lambda t: F2(t)[1],
-        "Z": float(Z[0]), "p_tk1": float(p_tk1[0]), "p_tk2": float(p_tk2[0]),
+        "Z": Z, "p_tk1": p_tk1, "p_tk2": p_tk2,
     }

@@ -85,11 +85,11 @@ def test_of_trend_with_n():
     rising with D_p for n > 0.5 at constant mdot_ox."""
     for prop, expect in [("h2o2-hdpe", "flat"), ("lox-wax", "rising")]:
         p = get_propellant(prop)
-        m = bl._Motor(p, load_table(prop), bl.BallisticsSettings(), np.array([1.0]), np.array([np.mean(p.a_bounds)]),
-                      np.array([0.3]))
+        m = bl.MotorConstants(p, load_table(prop), bl.BallisticsSettings(), np.array([1.0]),
+                              np.array([np.mean(p.a_bounds)]), np.array([0.3]))
         D_p = np.array([0.15, 0.25, 0.35])
         m_ox = np.full(3, 1.4)
-        m_fu, _ = m.flows(m_ox, D_p)
+        m_fu = m.fuel_flow(m_ox, D_p)
         of = m_ox / m_fu
         if expect == "flat":
             np.testing.assert_allclose(of, of[0], rtol=1e-12)
