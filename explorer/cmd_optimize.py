@@ -1,0 +1,332 @@
+"""`lunar-ascent optimize` and `lunar-ascent sensitivity`: PSOGA runs on the coupled
+problem (Sec. 3.4, 4.1) with a progress bar, clean Ctrl-C, checkpoints and result.json.
+
+Both sub-commands are registered by :func:`add_parser`. Other options (rerun streaming,
+a dask evaluator) plug in through :func:`build_run_hooks`: it returns the ``callbacks``
+list and the ``evaluator`` handed to :func:`model.study.run_optimization`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from contextlib import contextmanager
+from datetime import datetime, timezone
+from pathlib import Path
+
+from model.propellants import PROPELLANTS
+from model.psoga import PSOGAOptions
+from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, sensitivity,
+                         write_json_atomic)
+
+
+# --------------------------------------------------------------------------------------
+# argument types (argparse turns their ArgumentTypeError into exit code 2 + the option name)
+# --------------------------------------------------------------------------------------
+def _int_at_least(lo: int):
+    def conv(s: str) -> int:
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{s!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{v} is not allowed; need an integer >= {lo}")
+        return v
+    return conv
+
+
+def _int_list(lo: int):
+    one = _int_at_least(lo)
+
+    def conv(s: str) -> list[int]:
+        parts = [p for p in s.split(",") if p.strip()]
+        if not parts:
+            raise argparse.ArgumentTypeError(f"{s!r} is empty; give comma-separated integers, e.g. 200,500")
+        return [one(p.strip()) for p in parts]
+    return conv
+
+
+def _option_pair(s: str) -> tuple[str, object]:
+    if "=" not in s:
+        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE (a PSOGAOptions field)")
+    k, v = s.split("=", 1)
+    k = k.strip()
+    known = PSOGAOptions.__dataclass_fields__
+    if k not in known or k == "particles":
+        allowed = ", ".join(n for n in known if n != "particles")
+        raise argparse.ArgumentTypeError(f"{k!r} is not a PSOGA option (use --particles for the population); "
+                                         f"allowed: {allowed}")
+    try:
+        val = json.loads(v)
+    except json.JSONDecodeError:
+        val = v  # a bare string such as reflect
+    return k, val
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--propellant", required=True, choices=list(PROPELLANTS))
+    p.add_argument("--set", dest="set_options", metavar="KEY=VALUE", type=_option_pair, action="append",
+                   default=[], help="override a PSOGAOptions field, e.g. --set inertia=0.7 (repeatable; "
+                                    "values are JSON: numbers, true/false, null, or bare strings)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("optimize", help="optimise a design with PSOGA (Sec. 4.1); writes result.json",
+                       description="Run PSOGA on the coupled motor + trajectory problem and write result.json "
+                                   "(settings, best design, its report, per-iteration history).")
+    _add_common(p)
+    p.add_argument("--particles", type=_int_at_least(4), default=None,
+                   help=f"population N, PSO + GA (default {DEFAULT_PARTICLES}; the paper used 10,000)")
+    p.add_argument("--iterations", type=_int_at_least(0), default=None,
+                   help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS})")
+    p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed of the optimiser (default 0)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default out/<utc>_<propellant>_s<seed>/); must not hold a result.json")
+    p.add_argument("--checkpoint-every", type=_int_at_least(1), default=None, metavar="K",
+                   help="write DIR/checkpoint.npz every K iterations (and at the end)")
+    p.add_argument("--resume", metavar="CHECKPOINT", default=None,
+                   help="continue from a checkpoint up to --iterations in total (seed, particles and "
+                        "options come from the checkpoint)")
+    p.set_defaults(run=run)
+
+    s = sub.add_parser("sensitivity", help="PSOGA population-size study (Fig. 8): cost-vs-iteration curves",
+                       description="Run PSOGA for every (particle count, seed) pair and write the best-cost "
+                                   "curves as sensitivity.json, sensitivity.csv and sensitivity.png.")
+    _add_common(s)
+    s.add_argument("--particles", type=_int_list(4), default=[200, 500, 1000], metavar="N1,N2,...",
+                   help="particle counts (default 200,500,1000)")
+    s.add_argument("--seeds", type=_int_list(0), default=[0], metavar="S1,S2,...", help="seeds (default 0)")
+    s.add_argument("--iterations", type=_int_at_least(1), default=100, help="iterations per run (default 100)")
+    s.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default out/<utc>_<propellant>_sensitivity/); must not hold sensitivity.json")
+    s.set_defaults(run=run_sensitivity)
+
+
+# --------------------------------------------------------------------------------------
+# progress bar (stderr, no dependency)
+# --------------------------------------------------------------------------------------
+def _fmt_time(s: float) -> str:
+    if not math.isfinite(s) or s < 0:
+        return "--:--"
+    s = int(round(s))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m:02d}:{sec:02d}"
+
+
+class Progress:
+    """One-line progress on a terminal (redrawn at most every ``interval`` s); on a file or
+    pipe, one line every ``log_interval`` s so logs stay readable."""
+
+    def __init__(self, total: int, label: str = "", stream=None, interval: float = 0.25,
+                 log_interval: float = 10.0):
+        self.total = max(int(total), 0)
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.interval = interval if self.tty else log_interval
+        self.t_start = time.perf_counter()
+        self.t_last = -math.inf
+        self.first = None  # (iteration, evaluations, time) of the first state seen
+        self.width = 0
+
+    def line(self, st) -> str:
+        now = time.perf_counter()
+        if self.first is None:
+            self.first = (st.iteration, st.evaluations, now)
+        it0, ev0, t0 = self.first
+        dt = now - t0
+        rate = (st.evaluations - ev0) / dt if dt > 0 else float("nan")
+        per_it = dt / (st.iteration - it0) if st.iteration > it0 else float("nan")
+        eta = per_it * (self.total - st.iteration)
+        bi = st.best_info
+        lam = bi.get("lambda")
+        lam_s = f"{lam:.4f}" if isinstance(lam, float) else "-"
+        feas = "yes" if bi.get("feasible") else "no"
+        share = f"{100 * st.feasible_share:4.1f}%" if st.feasible_share is not None else "-"
+        frac = st.iteration / self.total if self.total else 1.0
+        n = 20
+        bar = "#" * int(n * min(frac, 1.0)) + "." * (n - int(n * min(frac, 1.0)))
+        rate_s = f"{rate / 1e3:.1f}k" if math.isfinite(rate) else "-"
+        return (f"{self.label}[{bar}] {st.iteration}/{self.total}  best lambda {lam_s} feasible {feas}"
+                f" (batch {share})  cost {st.best_cost:.4g}  {rate_s} evals/s  "
+                f"elapsed {_fmt_time(now - self.t_start)} ETA {_fmt_time(eta)}")
+
+    def __call__(self, st):
+        now = time.perf_counter()
+        last = st.iteration >= self.total
+        if now - self.t_last < self.interval and not last and st.iteration > 0:
+            return None
+        self.t_last = now
+        s = self.line(st)
+        if self.tty:
+            pad = max(0, self.width - len(s))
+            self.stream.write("\r" + s + " " * pad)
+            self.width = len(s)
+        else:
+            self.stream.write(s + "\n")
+        self.stream.flush()
+        return None
+
+    def close(self):
+        if self.tty and self.width:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+@contextmanager
+def _sigint_stops(stop: threading.Event, stream=None):
+    """First Ctrl-C sets ``stop`` (the run ends after the current iteration and writes its
+    result); a second one raises KeyboardInterrupt as usual."""
+    stream = stream if stream is not None else sys.stderr
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+        stream.write("\nstopping after this iteration (Ctrl-C again to abort without a result)\n")
+        stream.flush()
+
+    old = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+# --------------------------------------------------------------------------------------
+# optimize
+# --------------------------------------------------------------------------------------
+def _utc_stamp() -> str:
+    return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+
+
+def _options_from_args(args, particles: int) -> PSOGAOptions:
+    d = PSOGAOptions(particles=particles).to_dict()
+    d.update(dict(args.set_options))
+    return PSOGAOptions.from_dict(d)  # ValueError names a bad field
+
+
+def build_run_hooks(args) -> tuple[list, object | None]:
+    """Extra per-iteration callbacks and an injected evaluator for this run.
+
+    The place where other options plug in (``--rerun/--spawn``: a streaming callback,
+    ``--dask/--workers``: a parallel evaluator). Returns ``(callbacks, evaluator)``; the
+    defaults are no callbacks and the problem's own batch evaluator."""
+    return [], None
+
+
+def _resolve_out(args, propellant: str, seed: int, name: str, suffix: str) -> Path:
+    out = Path(args.out) if args.out else Path("out") / f"{_utc_stamp()}_{propellant}_{suffix}"
+    target = out / name
+    if target.exists():
+        raise ValueError(f"--out {str(out)!r} already holds {name}; results are never overwritten: "
+                         f"choose another folder")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    return out
+
+
+def summary(result: dict) -> str:
+    r = result["report"]
+    c = result["convergence"]
+    st = result["settings"]
+    lines = [
+        f"{result['status']}: {st['propellant']}, N = {st['particles']}, seed {st['seed']}, "
+        f"{result['iterations']} iterations, {result['evaluations']:,} evaluations in {result['wall_s']:.1f} s "
+        f"({result['evaluations'] / max(result['wall_s'], 1e-9):,.0f} evals/s)",
+        f"best: lambda = {r['lambda']:.4f}, cost = {result['best_cost']:.4f}, m_0 = {r['m_0']:.1f} kg, "
+        f"{'FEASIBLE' if r['feasible'] else 'not feasible'} ({r['reason_text']})",
+        f"      dh = {r['dh']:.1f} m, dv = {r['dv']:.2f} m/s, dtheta = {r['dtheta_deg']:.3f} deg, "
+        f"a_x max = {r['a_x_max_g']:.2f} g, dv_prop = {r['dv_prop']:.1f} m/s",
+    ]
+    if c["converged_iteration"] is not None:
+        lines.append(f"within {100 * c['rtol']:g} % of the final lambda from iteration {c['converged_iteration']} "
+                     f"({c['converged_evaluations']:,} evaluations, {c['converged_wall_s']:.1f} s); first feasible "
+                     f"design at iteration {c['first_feasible_iteration']}")
+    elif c["first_feasible_iteration"] is not None:
+        lines.append(f"first feasible design evaluated at iteration {c['first_feasible_iteration']}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    propellant = args.propellant
+    if args.resume is not None:
+        if not Path(args.resume).exists():
+            raise ValueError(f"--resume {args.resume!r} does not exist")
+        if args.particles is not None or args.seed is not None or args.set_options:
+            raise ValueError("--resume takes the seed, --particles and options from the checkpoint; "
+                             "give only --iterations (the total) and --out")
+        seed_for_name = "resumed"
+        options = None
+    else:
+        options = _options_from_args(args, args.particles if args.particles is not None else DEFAULT_PARTICLES)
+        seed_for_name = f"s{args.seed if args.seed is not None else 0}"
+    iterations = args.iterations if args.iterations is not None else DEFAULT_ITERATIONS
+    out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
+    out.mkdir(parents=True, exist_ok=True)
+    checkpoint = out / "checkpoint.npz" if (args.checkpoint_every or args.resume) else None
+
+    callbacks, evaluator = build_run_hooks(args)
+    bar = None
+    if not args.quiet:
+        bar = Progress(iterations)
+        callbacks = [bar] + list(callbacks)
+    stop = threading.Event()
+    try:
+        with _sigint_stops(stop):
+            result = run_optimization(
+                propellant, particles=None if args.resume else options.particles, iterations=iterations,
+                seed=None if args.resume else (args.seed if args.seed is not None else 0),
+                options=options, callbacks=callbacks, stop=stop, checkpoint=checkpoint,
+                checkpoint_every=args.checkpoint_every or 10, resume=args.resume, evaluator=evaluator,
+                extra_settings=dict(out=str(out)))
+    finally:
+        if bar is not None:
+            bar.close()
+    path = write_json_atomic(out / "result.json", result)
+    print(summary(result))
+    print(f"wrote {path}" + (f" (checkpoint {checkpoint})" if checkpoint else ""))
+    return 0
+
+
+# --------------------------------------------------------------------------------------
+# sensitivity
+# --------------------------------------------------------------------------------------
+def run_sensitivity(args) -> int:
+    options = _options_from_args(args, max(args.particles))
+    out = _resolve_out(args, args.propellant, None, "sensitivity.json", "sensitivity")
+    out.mkdir(parents=True, exist_ok=True)
+    bars = []
+
+    def callbacks_for(n, s):
+        if args.quiet:
+            return []
+        if bars:
+            bars[-1].close()
+        bars.append(Progress(args.iterations, label=f"N={n} seed={s} "))
+        return [bars[-1]]
+
+    stop = threading.Event()
+    try:
+        with _sigint_stops(stop):
+            data = sensitivity(args.propellant, args.particles, args.seeds, args.iterations, options=options,
+                               out_dir=out, callbacks_for=callbacks_for, stop=stop)
+    finally:
+        if bars:
+            bars[-1].close()
+    print(f"{data['status']}: {len(data['runs'])} runs, {args.propellant}, {args.iterations} iterations")
+    print(f"{'N':>7} {'seed':>5} {'best cost':>11} {'lambda':>8} {'feasible':>9} {'wall s':>8}")
+    for r in data["runs"]:
+        print(f"{r['particles']:>7} {r['seed']:>5} {r['best_cost']:>11.4f} {r['lambda']:>8.4f} "
+              f"{str(r['feasible']):>9} {r['wall_s']:>8.1f}")
+    print(f"wrote {out / 'sensitivity.json'}, sensitivity.csv, sensitivity.png")
+    return 0
