@@ -1,0 +1,51 @@
+"""`lunar-ascent explore`: serve the design explorer (viser) on a local port."""
+from __future__ import annotations
+
+from model.design import Design
+from model.presets import get_preset, preset_names
+from model.propellants import PROPELLANTS
+
+
+def add_parser(sub):
+    p = sub.add_parser("explore", help="interactive design explorer in the browser (viser)")
+    p.add_argument("--propellant", choices=list(PROPELLANTS), default=None,
+                   help="propellant of the opening design (default: lox-wax, or the design's)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--design", metavar="FILE", help="open on this design JSON (the format `evaluate --design` reads)")
+    g.add_argument("--preset", metavar="NAME",
+                   help="open on a named design: " + ", ".join(preset_names()) + " (default: ours-<propellant> "
+                        "when shipped, else paper-<propellant>)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free port)")
+    p.add_argument("--sessions-dir", default="sessions", help="saved optimisation sessions offered as presets")
+    p.set_defaults(run=run)
+
+
+def opening_design(args) -> tuple[Design | None, str, str]:
+    """(design or None for the default, its label, propellant) from the parsed options."""
+    prop = args.propellant
+    if args.design:
+        d = Design.load(args.design, prop)
+        return d, args.design, d.propellant
+    if args.preset:
+        d = get_preset(args.preset)
+        if prop is not None and d.propellant != prop:
+            raise ValueError(f"preset = {args.preset!r} is for propellant {d.propellant}, not --propellant {prop}")
+        return d, args.preset, d.propellant
+    return None, "", prop or "lox-wax"
+
+
+def run(args) -> int:
+    if not 0 <= args.port <= 65535:
+        raise ValueError(f"--port = {args.port} must be in [0, 65535]")
+    design, label, prop = opening_design(args)
+    from explorer.app import ExplorerApp, default_design, serve
+    from model.evaluate import evaluate_design
+
+    # Warm the model up (JIT and table loads) before anyone connects, so the first
+    # slider move is as fast as the rest.
+    evaluate_design(design if design is not None else default_design(prop)[0])
+    app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
+                      sessions_dir=args.sessions_dir)
+    serve(app)
+    return 0
