@@ -1,0 +1,85 @@
+"""`lunar-ascent replay` and `lunar-ascent sessions` (issue 6, docs/sessions.md).
+
+``replay PATH`` serves a session recording in rerun's web viewer (bundled in the
+rerun-sdk wheel) on 127.0.0.1 and prints the URL, or opens the native viewer with
+``--native``; it runs until Ctrl-C. Only recordings inside the sessions folder are
+offered. ``sessions`` lists the sessions with status, best lambda and date.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from .sessions import default_sessions_dir, has_footer, list_sessions, resolve_recording
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("replay", help="replay a saved optimisation session in rerun's viewer",
+                       description="Serve a session recording (sessions/<name>.rrd) in rerun's web viewer on "
+                                   "127.0.0.1 and print its URL (or open the native viewer with --native). "
+                                   "Runs until Ctrl-C.")
+    p.add_argument("path", metavar="PATH", help="sessions/<name>.rrd (or just <name>)")
+    p.add_argument("--native", action="store_true", help="open rerun's native viewer instead of the web viewer")
+    p.add_argument("--port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
+    p.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
+    p.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+    p.set_defaults(run=run_replay)
+
+    s = sub.add_parser("sessions", help="list saved optimisation sessions",
+                       description="List the sessions in the sessions folder: name, status, best lambda, date.")
+    s.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+    s.add_argument("--json", action="store_true", help="print the list as JSON")
+    s.set_defaults(run=run_sessions)
+
+
+def run_replay(args, wait: bool = True) -> int:
+    from .streaming import LiveViewer
+
+    path = resolve_recording(args.path, args.sessions_dir)  # ValueError: clear message, exit code 2
+    if not has_footer(path):
+        print(f"note: {path.name} has no rerun footer (the run was cut); the viewer reads it by a full scan",
+              file=sys.stderr)
+    viewer = LiveViewer("native" if args.native else "web", grpc_port=args.port, web_port=args.web_port,
+                        paths=[path])
+    try:
+        if viewer.url:
+            print(f"replaying {path.name}: open {viewer.url}", flush=True)
+        else:
+            print(f"replaying {path.name} in the native viewer", flush=True)
+        print("press Ctrl-C to stop", file=sys.stderr, flush=True)
+        while wait and viewer.running:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.stop()
+    return 0
+
+
+def _fmt_lambda(v) -> str:
+    return f"{v:.4f}" if isinstance(v, (int, float)) else "-"
+
+
+def run_sessions(args) -> int:
+    rows = list_sessions(args.sessions_dir)
+    if args.json:
+        import json
+
+        print(json.dumps([{**r, "recording": str(r["recording"]) if r["recording"] else None} for r in rows],
+                         indent=1))
+        return 0
+    folder = args.sessions_dir or default_sessions_dir()
+    if not rows:
+        print(f"no sessions in {folder}")
+        return 0
+    w = max(len(r["name"]) for r in rows)
+    print(f"{'name':<{w}}  {'status':<11} {'iters':>5} {'lambda':>7} {'feasible':>8}  date (UTC)")
+    for r in rows:
+        feas = "-" if r["best_feasible"] is None else ("yes" if r["best_feasible"] else "no")
+        it = "-" if r["iterations_done"] is None else str(r["iterations_done"])
+        line = (f"{r['name']:<{w}}  {r['status']:<11} {it:>5} {_fmt_lambda(r['best_lambda']):>7} {feas:>8}  "
+                f"{r['date'] or '-'}")
+        if r["message"]:
+            line += f"  ({r['message']})"
+        print(line)
+    return 0

@@ -1,0 +1,607 @@
+"""Stream a PSOGA run to rerun (issue 6): one callback, used by ``lunar-ascent optimize
+--rerun/--spawn`` and by the explorer's "Optimise" panel.
+
+:class:`RerunStreamer` is a per-iteration callback for :meth:`model.psoga.PSOGA.run` /
+:func:`model.study.run_optimization`. Each call logs, on the sequence timeline
+``iteration`` plus the wall-clock timeline ``wall_time``:
+
+* ``convergence/*`` scalars: best cost, best lambda (payload ratio), mean and median cost
+  of the batch, feasible share of the batch, evaluations, and the best design's terminal
+  errors relative to the mission tolerances (``dh/tol_h``, ``dv/tol_v``,
+  ``dtheta/tol_theta``; <= 1 means inside);
+* ``particles/pso`` and ``particles/ga``: both populations in a 3-D projection of three
+  design variables scaled to [0, 1] (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost)
+  (PSO: viridis, larger points; GA: magma, smaller points) and ``particles/best``;
+* only when the best design improved: that design is re-evaluated once with
+  ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase)
+  around the Moon (``scene/moon``) and the target orbit ring (``scene/target_orbit``) is
+  logged, with its motor histories (``motor/*``) and a markdown table of the design
+  (``best/design``).
+
+Motor histories (thrust, mass flows, O/F, chamber pressure) are drawn as 2-D line strips
+(``motor/<quantity>/curve``, x = burning time [s], y scaled to a fixed panel height, with
+text labels for the axis range) rather than as rerun time series: a time-series view plots
+against the *active* timeline, and the active one is ``iteration`` (the cost curve);
+strips logged on ``iteration`` instead follow the time cursor, so scrubbing back shows
+the motor of the best design at that iteration, next to its arc.
+
+Everything goes through one :class:`rerun.RecordingStream` per run with a fresh
+``recording_id`` (two streams without explicit ids would merge). Sinks: an .rrd file
+(flushed after every iteration, so a stopped or crashed run leaves the iterations done
+readable) and optionally a live gRPC sink (:class:`LiveViewer`). The default layout is
+built by :func:`default_blueprint`, kept apart from the logging code.
+
+Cost: per iteration a few scalar rows and the two point clouds (subsampled to
+``cloud_max_points``); the record=True re-evaluation (~0.1 s) happens only on improvement.
+``benchmarks/streaming_overhead.py`` measures the overhead (docs/benchmarks.md).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.parse
+import urllib.request
+import uuid
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from model.design import DESIGN_SPACE, Design
+from model.evaluate import Reason, evaluate, reason_text
+from model.mission import DEFAULT_MISSION, Mission
+
+__all__ = [
+    "APP_ID",
+    "DEFAULT_CLOUD_AXES",
+    "LiveViewer",
+    "RerunStreamer",
+    "add_rerun_arguments",
+    "default_blueprint",
+    "design_markdown",
+    "free_port",
+    "rerun_binary",
+    "streamer_from_args",
+    "viewer_url",
+]
+
+#: rerun application id of every lunar-ascent optimisation recording.
+APP_ID = "lunar-ascent-optimize"
+
+#: Design variables of the particle-cloud projection (x, y, z of ``particles/*``).
+DEFAULT_CLOUD_AXES = ("L_g", "mdot_ox0", "t_1")
+
+_KM = 1.0e-3  #: scene unit: km per m
+_PHASES = ("vertical rise", "pitch-over", "BLT guidance", "coast", "circularisation")
+_PHASE_COLORS = np.array([[255, 90, 60], [255, 170, 40], [80, 200, 255], [170, 170, 170], [120, 255, 120]],
+                         dtype=np.uint8)
+# motor history panels: (entity, label, unit, scale from SI, BurnHistory fields)
+_MOTOR_PANELS = (
+    ("thrust", "thrust", "kN", 1e-3, ("thrust",)),
+    ("mass_flow", "mass flow (ox, fuel)", "kg/s", 1.0, ("mdot_ox", "mdot_fu")),
+    ("of", "O/F", "-", 1.0, ("of",)),
+    ("p_c", "chamber pressure", "bar", 1e-5, ("p_c",)),
+)
+_PANEL_W, _PANEL_H, _PANEL_GAP = 100.0, 40.0, 22.0  # 2-D panel size in view units
+
+
+# --------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------
+def _colormap(u: np.ndarray, name: str) -> np.ndarray:
+    """RGBA uint8 colours of u in [0, 1] (matplotlib colormap, imported lazily)."""
+    from matplotlib import colormaps
+
+    return (colormaps[name](np.clip(u, 0.0, 1.0)) * 255).astype(np.uint8)
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port that was free on ``host`` a moment ago."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def rerun_binary() -> str:
+    """Path of the ``rerun`` executable shipped in the rerun-sdk wheel (rerun_cli package).
+
+    The ``rerun`` console script is a Python wrapper that runs the binary as a *child*:
+    terminating the wrapper would orphan the server, so we start the binary directly.
+    """
+    env = os.environ.get("RERUN_CLI_PATH")
+    if env:
+        return env
+    try:
+        import rerun_cli
+
+        p = Path(rerun_cli.__file__).parent / "rerun"
+        if p.exists():
+            return str(p)
+    except ImportError:  # pragma: no cover - wheel without the CLI
+        pass
+    found = shutil.which("rerun")
+    if not found:
+        raise ValueError("the rerun executable was not found; install rerun-sdk>=0.41,<0.42")
+    return found
+
+
+def viewer_url(web_port: int, grpc_url: str, host: str = "127.0.0.1") -> str:
+    """URL of the bundled web viewer on ``web_port`` connected to ``grpc_url``."""
+    return f"http://{host}:{web_port}/?url={urllib.parse.quote(grpc_url, safe='')}"
+
+
+def _wait_port(host: str, port: int, timeout: float, proc: subprocess.Popen | None = None) -> None:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if proc is not None and proc.poll() is not None:
+            raise RuntimeError(f"the rerun server exited early with code {proc.returncode}")
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise RuntimeError(f"the rerun server did not listen on {host}:{port} within {timeout:g} s")
+
+
+class LiveViewer:
+    """A rerun server in a child process, bound to 127.0.0.1, that a stream connects to.
+
+    ``mode="web"``: ``rerun --serve-web`` hosts a gRPC proxy (``grpc_url``) and the web
+    viewer bundled in the wheel (``url``, open it in a browser). ``mode="native"``: the
+    native viewer window, listening on ``grpc_url``. ``paths`` (replay) are .rrd files
+    the server loads instead of waiting for a live stream. :meth:`stop` ends the child
+    (SIGINT, then SIGKILL) — call it, or use the object as a context manager.
+    """
+
+    def __init__(self, mode: str = "web", grpc_port: int | None = None, web_port: int | None = None,
+                 paths: Sequence[str | os.PathLike] = (), host: str = "127.0.0.1",
+                 server_memory_limit: str = "1GiB", startup_timeout: float = 20.0, quiet: bool = True):
+        if mode not in ("web", "native"):
+            raise ValueError(f"mode = {mode!r} is not allowed; allowed: web, native")
+        self.mode, self.host = mode, host
+        self.grpc_port = int(grpc_port) if grpc_port else free_port(host)
+        self.web_port = (int(web_port) if web_port else free_port(host)) if mode == "web" else None
+        cmd = [rerun_binary(), *[str(p) for p in paths], "--bind", host, "--port", str(self.grpc_port)]
+        if mode == "web":
+            cmd += ["--serve-web", "--web-viewer-port", str(self.web_port),
+                    "--server-memory-limit", server_memory_limit]
+        env = dict(os.environ)
+        env.setdefault("CI", "1")  # rerun's analytics pipeline is off when CI is set (re_analytics)
+        out = subprocess.DEVNULL if quiet else None
+        self.cmd = cmd
+        self.proc = subprocess.Popen(cmd, stdout=out, stderr=out, stdin=subprocess.DEVNULL, env=env)
+        try:
+            _wait_port(host, self.grpc_port, startup_timeout, self.proc)
+            if self.web_port:
+                _wait_port(host, self.web_port, startup_timeout, self.proc)
+        except BaseException:
+            self.stop()
+            raise
+
+    @property
+    def grpc_url(self) -> str:
+        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
+
+    @property
+    def url(self) -> str | None:
+        """Web-viewer URL (None for the native viewer)."""
+        return viewer_url(self.web_port, self.grpc_url, self.host) if self.web_port else None
+
+    @property
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> None:
+        if self.proc.poll() is not None:
+            return
+        import signal
+
+        self.proc.send_signal(signal.SIGINT)  # rerun shuts down cleanly on SIGINT (not on SIGTERM)
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout)
+
+    def __enter__(self) -> "LiveViewer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+# --------------------------------------------------------------------------------------
+# blueprint (layout only: no logging here)
+# --------------------------------------------------------------------------------------
+def default_blueprint(cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES) -> rrb.Blueprint:
+    """The first layout of a recording: 3-D ascent scene and particle cloud, convergence
+    time series, motor histories of the best design and the best design as markdown."""
+    ax = ", ".join(cloud_axes)
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="scene", name="best ascent arc (km)"),
+                rrb.Spatial3DView(origin="particles", name=f"particles: {ax} (scaled 0-1)"),
+                row_shares=[3, 2],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="convergence/cost", name="cost (best, median)"),
+                rrb.TimeSeriesView(origin="convergence/lambda", name="best lambda = m_u / m_0"),
+                rrb.TimeSeriesView(origin="convergence/feasible_share", name="feasible share of the batch"),
+                rrb.TimeSeriesView(origin="convergence/errors", name="terminal errors / tolerance"),
+            ),
+            rrb.Vertical(
+                rrb.TextDocumentView(origin="best/design", name="best design"),
+                rrb.Spatial2DView(origin="motor", name="motor histories of the best design"),
+                row_shares=[1, 1],
+            ),
+            column_shares=[4, 3, 3],
+        ),
+        rrb.TimePanel(timeline="iteration"),
+        collapse_panels=False,
+    )
+
+
+# --------------------------------------------------------------------------------------
+# markdown of a design
+# --------------------------------------------------------------------------------------
+def design_markdown(design: Design, report: dict | None = None, iteration: int | None = None) -> str:
+    """Markdown table of a design (and its headline results) for the text view."""
+    lines = [f"## Best design{'' if iteration is None else f' (iteration {iteration})'}", ""]
+    if report is not None:
+        lines += [
+            f"**lambda = {report['lambda']:.4f}**, cost = {report['cost']:.4f}, m_0 = {report['m_0']:.1f} kg, "
+            f"{'**feasible**' if report['feasible'] else 'not feasible'}: {report['reason_text']}", "",
+            f"dh = {report['dh']:.1f} m, dv = {report['dv']:.2f} m/s, dtheta = {report['dtheta_deg']:.3f} deg, "
+            f"a_x max = {report['a_x_max_g']:.2f} g", "",
+        ]
+    lines += [f"propellant: `{design.propellant}`", "", "| variable | value | unit | meaning |",
+              "|---|---:|---|---|"]
+    for v in DESIGN_SPACE.variables:
+        lines.append(f"| {v.symbol} | {getattr(design, v.name):.6g} | {v.unit} | {v.description} |")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------------
+# the streamer
+# --------------------------------------------------------------------------------------
+class RerunStreamer:
+    """Per-iteration callback that logs a PSOGA run to one rerun recording.
+
+    Parameters
+    ----------
+    propellant : propellant of the run (for the best design's re-evaluation).
+    path : .rrd file to write (created; an existing file is refused), or None.
+    grpc_url : a live rerun server to stream to as well (e.g. :attr:`LiveViewer.grpc_url`).
+    recording_id : default a fresh uuid4 (one recording per run). A resumed run may pass
+        the id of the run it continues, so both files open as one recording.
+    cloud_axes : three design-variable names of the particle projection.
+    cloud_max_points : per population; larger populations are subsampled (fixed stride).
+    mission : for the target orbit and the tolerances.
+    on_best : optional ``f(design, evaluation, state)`` called after an improvement (the
+        explorer shows the new best rocket with it). Exceptions in it are not swallowed.
+    flush_every : flush the stream every k iterations (1 = a cut stream loses nothing).
+
+    Call :meth:`close` at the end (it finalises the file, writing rerun's footer); the
+    object is also a context manager. Must be called from the thread that runs the
+    optimiser (``set_time`` is per thread).
+    """
+
+    def __init__(self, propellant: str, path: str | os.PathLike | None = None, grpc_url: str | None = None,
+                 recording_id: str | None = None, cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES,
+                 cloud_max_points: int = 5000, mission: Mission = DEFAULT_MISSION, on_best=None,
+                 flush_every: int = 1, recording_name: str | None = None, app_id: str = APP_ID):
+        from model.propellants import get_propellant
+
+        get_propellant(propellant)  # ValueError names a bad propellant
+        if len(cloud_axes) != 3:
+            raise ValueError(f"cloud_axes = {tuple(cloud_axes)!r} must name exactly 3 design variables")
+        for n in cloud_axes:
+            if n not in DESIGN_SPACE.names:
+                raise ValueError(f"cloud_axes entry {n!r} is not a design variable; allowed: "
+                                 f"{', '.join(DESIGN_SPACE.names)}")
+        if isinstance(cloud_max_points, bool) or not isinstance(cloud_max_points, int) or cloud_max_points < 1:
+            raise ValueError(f"cloud_max_points = {cloud_max_points!r} is not allowed; need an integer >= 1")
+        if isinstance(flush_every, bool) or not isinstance(flush_every, int) or flush_every < 1:
+            raise ValueError(f"flush_every = {flush_every!r} is not allowed; need an integer >= 1")
+        if path is None and grpc_url is None:
+            raise ValueError("RerunStreamer needs a path (.rrd file) or a grpc_url (live viewer), or both")
+        self.propellant, self.mission = propellant, mission
+        self.path = Path(path) if path is not None else None
+        if self.path is not None and self.path.exists():
+            raise ValueError(f"path = {str(self.path)!r} exists; recordings are never overwritten")
+        self.grpc_url = grpc_url
+        self.recording_id = str(recording_id) if recording_id is not None else str(uuid.uuid4())
+        self.cloud_axes = tuple(cloud_axes)
+        self._cloud_cols = [DESIGN_SPACE.index(n) for n in self.cloud_axes]
+        self.cloud_max_points = cloud_max_points
+        self.flush_every = flush_every
+        self.on_best = on_best
+        self.lower, self.upper = DESIGN_SPACE.bounds(propellant)
+        self.best_cost = math.inf
+        self.best_iteration: int | None = None
+        self.best_design: Design | None = None
+        self.best_report: dict | None = None
+        self.iterations_logged = 0
+        self.last_iteration: int | None = None
+        self.log_wall_s = 0.0  # time spent in this callback (logging + re-evaluation)
+        self.closed = False
+        self._lock = threading.Lock()
+
+        self.rec = rr.RecordingStream(app_id, recording_id=self.recording_id)
+        sinks = []
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(self.path)))
+        if grpc_url is not None:
+            sinks.append(rr.GrpcSink(grpc_url))
+        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint(self.cloud_axes))
+        if recording_name:
+            self.rec.send_recording_name(recording_name)
+        self._log_static()
+        self.rec.flush()
+
+    # ---------------------------------------------------------------- static scene
+    def _log_static(self) -> None:
+        rec, m = self.rec, self.mission
+        R, r_t = m.R_moon * _KM, m.r_target * _KM
+        rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("scene/moon", rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[[150, 150, 160]],
+                                              fill_mode="solid"), static=True)
+        th = np.linspace(0.0, 2.0 * np.pi, 361)
+        inc = math.radians(m.inclination_target_deg)
+        ring = np.stack([r_t * np.cos(th), r_t * np.sin(th) * math.cos(inc), r_t * np.sin(th) * math.sin(inc)], 1)
+        rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=[1.5],
+                                                      labels=[f"target orbit, h = {m.h_target * _KM:g} km"]),
+                static=True)
+        lat = math.radians(m.launch_latitude_deg)
+        rec.log("scene/launch_site", rr.Points3D([[R * math.cos(lat), 0.0, R * math.sin(lat)]], radii=[8.0],
+                                                 colors=[[255, 60, 60]], labels=["launch site"]), static=True)
+        # particle space: unit cube with labelled axes
+        rec.log("particles", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("particles/box", rr.Boxes3D(centers=[[0.5, 0.5, 0.5]], half_sizes=[[0.5, 0.5, 0.5]],
+                                            colors=[[120, 120, 120]]), static=True)
+        rec.log("particles/axes", rr.Points3D([[1.05, 0, 0], [0, 1.05, 0], [0, 0, 1.05]], radii=[0.004],
+                                              labels=list(self.cloud_axes), colors=[[220, 220, 220]]), static=True)
+        # series styles
+        styles = {
+            "convergence/cost/best": ("best cost", [255, 120, 40]),
+            "convergence/cost/median": ("median cost of the batch", [120, 160, 255]),
+            "convergence/lambda/best": ("best lambda", [80, 220, 120]),
+            "convergence/feasible_share/batch": ("feasible share", [220, 200, 60]),
+            "convergence/errors/dh": ("dh / tol_h", [255, 90, 90]),
+            "convergence/errors/dv": ("dv / tol_v", [90, 200, 255]),
+            "convergence/errors/dtheta": ("dtheta / tol_theta", [200, 120, 255]),
+        }
+        for path, (name, color) in styles.items():
+            rec.log(path, rr.SeriesLines(names=name, colors=[color], widths=[2.0]), static=True)
+        for path in ("convergence/mean_cost", "convergence/evaluations"):
+            rec.log(path, rr.SeriesLines(names=path.split("/")[-1]), static=True)
+        rec.log("convergence/errors/tolerance", rr.SeriesLines(names="tolerance (1)", colors=[[160, 160, 160]]),
+                static=True)
+
+    # ---------------------------------------------------------------- per iteration
+    def __call__(self, st) -> None:
+        """Log one :class:`model.psoga.IterationState`. Returns None (never stops the run)."""
+        with self._lock:
+            if self.closed:
+                return None
+            t0 = time.perf_counter()
+            rec = self.rec
+            rec.set_time("iteration", sequence=int(st.iteration))
+            rec.set_time("wall_time", timestamp=time.time())
+            self._log_scalars(st)
+            self._log_cloud(st)
+            if st.best_cost < self.best_cost:
+                self._log_best(st)
+            self.iterations_logged += 1
+            self.last_iteration = int(st.iteration)
+            if self.iterations_logged % self.flush_every == 0:
+                rec.flush()
+            self.log_wall_s += time.perf_counter() - t0
+        if self._pending_best is not None and self.on_best is not None:
+            design, ev = self._pending_best
+            self.on_best(design, ev, st)
+        self._pending_best = None
+        return None
+
+    _pending_best = None
+
+    def _log_scalars(self, st) -> None:
+        rec, m, bi = self.rec, self.mission, st.best_info
+        rec.log("convergence/cost/best", rr.Scalars(float(st.best_cost)))
+        rec.log("convergence/cost/median", rr.Scalars(float(st.median_cost)))
+        rec.log("convergence/mean_cost", rr.Scalars(float(st.mean_cost)))
+        rec.log("convergence/evaluations", rr.Scalars(float(st.evaluations)))
+        lam = bi.get("lambda")
+        if lam is not None and math.isfinite(float(lam)):
+            rec.log("convergence/lambda/best", rr.Scalars(float(lam)))
+        if st.feasible_share is not None:
+            rec.log("convergence/feasible_share/batch", rr.Scalars(float(st.feasible_share)))
+        for key, tol in (("dh", m.tol_h), ("dv", m.tol_v), ("dtheta", m.tol_theta)):
+            v = bi.get(key)
+            if v is not None and math.isfinite(float(v)):
+                rec.log(f"convergence/errors/{key}", rr.Scalars(float(v) / tol))
+        rec.log("convergence/errors/tolerance", rr.Scalars(1.0))
+
+    def _cost_colors(self, cost: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
+        c = np.log10(np.maximum(cost, 1e-12))
+        u = (c - lo) / max(hi - lo, 1e-9)
+        return _colormap(1.0 - u, cmap)  # bright = low cost
+
+    def _log_cloud(self, st) -> None:
+        cols = self._cloud_cols
+        allc = np.concatenate([st.pso_cost, st.ga_cost])
+        lo = math.log10(max(float(np.min(allc)), 1e-12))
+        hi = math.log10(max(float(np.max(allc)), 1e-12))
+        for name, xs, cost, cmap, radius in (("pso", st.pso_x_scaled, st.pso_cost, "viridis", 0.008),
+                                             ("ga", st.ga_x_scaled, st.ga_cost, "magma", 0.005)):
+            n = xs.shape[0]
+            stride = max(1, math.ceil(n / self.cloud_max_points))
+            pts = xs[::stride][:, cols]
+            self.rec.log(f"particles/{name}", rr.Points3D(pts, colors=self._cost_colors(cost[::stride], lo, hi, cmap),
+                                                          radii=radius))
+        ub = (np.asarray(st.best_x) - self.lower) / (self.upper - self.lower)
+        self.rec.log("particles/best", rr.Points3D([ub[cols]], radii=0.02, colors=[[255, 40, 40]],
+                                                   labels=[f"best, cost {st.best_cost:.4g}"]))
+
+    def _log_best(self, st) -> None:
+        rec = self.rec
+        self.best_cost = float(st.best_cost)
+        self.best_iteration = int(st.iteration)
+        x = np.asarray(st.best_x, float)
+        ev = evaluate(x[None, :], self.propellant, self.mission, record=True)
+        design = Design.from_array(x, self.propellant)
+        report = ev.report(0)
+        self.best_design, self.best_report = design, report
+        rec.log("best/design", rr.TextDocument(design_markdown(design, report, st.iteration),
+                                               media_type=rr.MediaType.MARKDOWN))
+        h = ev.flight.history
+        if h is not None and len(h["t"]) > 1:
+            r = np.asarray(h["r"]) * _KM
+            ph = np.asarray(h["phase"])
+            strips, colors, labels = [], [], []
+            for p in range(len(_PHASES)):
+                idx = np.nonzero(ph == p)[0]
+                if idx.size == 0:
+                    continue
+                # join each phase to the next one's first point so the arc has no gaps
+                idx = np.append(idx, min(idx[-1] + 1, len(ph) - 1))
+                strips.append(r[idx])
+                colors.append(_PHASE_COLORS[p])
+                labels.append(_PHASES[p])
+            rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=[2.0], labels=labels))
+            rec.log("scene/best_end", rr.Points3D([r[-1]], radii=[10.0], colors=[[255, 255, 0]],
+                                                  labels=[f"end: h = {report['h_f'] * _KM:.2f} km, "
+                                                          f"lambda = {report['lambda']:.4f}"]))
+        self._log_motor(ev, report)
+        self._pending_best = (design, ev)
+
+    def _log_motor(self, ev, report) -> None:
+        rec = self.rec
+        b1, b2 = ev.motor.ballistics.burn1, ev.motor.ballistics.burn2
+        t1 = np.asarray(b1.t[0], float)
+        t2 = np.asarray(b2.t[0], float) + (t1[-1] if t1.size else 0.0)  # burn 2 after burn 1, coast removed
+        t_end = float(t2[-1]) if t2.size else float(t1[-1])
+        if not (t_end > 0 and np.isfinite(t_end)):
+            return
+        for k, (ent, label, unit, scale, fields_) in enumerate(_MOTOR_PANELS):
+            y0 = -k * (_PANEL_H + _PANEL_GAP)
+            series = [(np.concatenate([t1, t2]), np.concatenate([np.asarray(getattr(b1, f)[0]) * scale,
+                                                                   np.asarray(getattr(b2, f)[0]) * scale]))
+                      for f in fields_]
+            vmax = max(float(np.nanmax(s[1])) for s in series)
+            if not (vmax > 0 and np.isfinite(vmax)):
+                vmax = 1.0
+            strips = []
+            for ts, vs in series:
+                # burn 1 and 2 as separate strips (no line across the coast)
+                n1 = t1.size
+                for sl in (slice(0, n1), slice(n1, None)):
+                    xs = ts[sl] / t_end * _PANEL_W
+                    ys = y0 - _PANEL_H + vs[sl] / vmax * _PANEL_H
+                    strips.append(np.stack([xs, -ys], 1))  # 2-D views have y down: flip
+            cols = [[255, 170, 40]] * 2 + [[90, 200, 255]] * 2
+            rec.log(f"motor/{ent}/curve", rr.LineStrips2D(strips, colors=cols[:len(strips)], radii=[0.5]))
+            frame = np.array([[0, y0], [0, y0 - _PANEL_H], [_PANEL_W, y0 - _PANEL_H]])
+            tb = t1[-1] / t_end * _PANEL_W
+            sep = np.array([[tb, y0], [tb, y0 - _PANEL_H]])
+            rec.log(f"motor/{ent}/frame", rr.LineStrips2D([frame * [1, -1], sep * [1, -1]],
+                                                           colors=[[160, 160, 160], [90, 90, 90]], radii=[0.25]))
+            names = " (orange), ".join(fields_) + (" (blue)" if len(fields_) > 1 else "")
+            rec.log(f"motor/{ent}/labels", rr.Points2D(
+                [[0, -(y0 + 4)], [0, -(y0 - _PANEL_H - 6)], [_PANEL_W, -(y0 - _PANEL_H - 6)]],
+                radii=[0.01], colors=[[230, 230, 230]],
+                labels=[f"{label} [{unit}], max {vmax:.4g}" + (f": {names}" if len(fields_) > 1 else ""),
+                        "0 s", f"{t_end:.0f} s burning time (burn 2 after the grey line)"]))
+
+    # ---------------------------------------------------------------- end
+    def log_status(self, status: str, message: str = "") -> None:
+        """A final text log entry (status of the run) at the last iteration."""
+        with self._lock:
+            if self.closed:
+                return
+            if self.last_iteration is not None:
+                self.rec.set_time("iteration", sequence=self.last_iteration)
+            self.rec.log("log", rr.TextLog(f"run {status}" + (f": {message}" if message else ""),
+                                           level="INFO" if status in ("finished", "stopped") else "ERROR"))
+
+    def close(self) -> None:
+        """Flush and disconnect (writes the .rrd footer). Idempotent."""
+        with self._lock:
+            if self.closed:
+                return
+            self.closed = True
+            try:
+                self.rec.flush(timeout_sec=30.0)
+            finally:
+                self.rec.disconnect()
+
+    def __enter__(self) -> "RerunStreamer":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None:
+            self.log_status("failed", f"{exc_type.__name__}: {exc}")
+        self.close()
+
+
+# --------------------------------------------------------------------------------------
+# CLI glue for `lunar-ascent optimize`
+# --------------------------------------------------------------------------------------
+def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--rerun`` / ``--spawn`` / ``--session`` / ``--rerun-port`` / ``--web-port`` /
+    ``--sessions-dir`` for ``lunar-ascent optimize``."""
+    g = parser.add_argument_group("rerun streaming (docs/sessions.md)")
+    m = g.add_mutually_exclusive_group()
+    m.add_argument("--rerun", action="store_true",
+                   help="stream the run live to rerun's web viewer served on 127.0.0.1 (prints the URL) "
+                        "and save it as a session in sessions/")
+    m.add_argument("--spawn", action="store_true",
+                   help="stream the run live to rerun's native viewer and save it as a session")
+    m.add_argument("--session", action="store_true",
+                   help="only save the run as a session (sessions/<utc>_<propellant>_s<seed>.rrd + .json)")
+    g.add_argument("--rerun-port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
+    g.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
+    g.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+
+
+def streamer_from_args(args, propellant: str, seed: int, settings: dict | None = None):
+    """The session recorder for ``lunar-ascent optimize`` flags, or None without them.
+
+    Returns an :class:`explorer.sessions.SessionRecorder` (a callback; call
+    ``.finish(result)`` / ``.fail(exc)`` at the end, or use it as a context manager),
+    which owns a :class:`RerunStreamer` and, with ``--rerun``/``--spawn``, a
+    :class:`LiveViewer`; the web URL is printed to stderr.
+    """
+    if not (getattr(args, "rerun", False) or getattr(args, "spawn", False) or getattr(args, "session", False)):
+        return None
+    from explorer.sessions import SessionRecorder
+
+    live = None
+    if args.rerun or args.spawn:
+        live = LiveViewer("web" if args.rerun else "native", grpc_port=args.rerun_port,
+                          web_port=getattr(args, "web_port", None))
+    try:
+        recorder = SessionRecorder(propellant, seed, settings or {}, sessions_dir=args.sessions_dir, live=live,
+                                   own_live=True)
+    except BaseException:
+        if live is not None:
+            live.stop()
+        raise
+    if live is not None and live.url:
+        print(f"rerun web viewer (live): {live.url}", file=sys.stderr)
+    elif live is not None:
+        print(f"rerun native viewer listening on {live.grpc_url}", file=sys.stderr)
+    print(f"session: {recorder.rrd_path}", file=sys.stderr)
+    return recorder
