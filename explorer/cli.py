@@ -10,6 +10,7 @@ import sys
 COMMANDS = {
     "motor": "explorer.cmd_motor",
     "propellants": "explorer.cmd_propellants",
+    "evaluate": "explorer.cmd_evaluate",
 }
 
 

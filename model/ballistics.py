@@ -47,7 +47,7 @@ class BallisticsSettings:
 
     eta_cstar: float = 0.98  #: c* efficiency (Eq. 6)
     eta_cf: float = 0.98  #: nozzle efficiency (Eq. 8)
-    steps_burn1: int = 16  #: RK4 steps over the first burn (accuracy: docs/motor.md)
+    steps_burn1: int = 24  #: RK4 steps over the first burn (accuracy vs reference: docs/validation.md)
     steps_burn2: int = 4  #: RK4 steps over the second burn
     secant_iterations: int = 2  #: per stage, warm-started from the previous stage
     ignition_iterations: int = 12  #: cold start at each ignition

@@ -15,7 +15,8 @@ from .cost import cost as cost_fn
 from .design import DESIGN_SPACE, Design
 from .mission import DEFAULT_MISSION, Mission
 from .motor import MOTOR_REASON_TEXT, MotorReason, MotorResult, evaluate_motor
-from .trajectory import BurnProfile, FlightReason, TrajectoryResult, fly
+from .ballistics import BallisticsSettings
+from .trajectory import BurnProfile, FlightReason, TrajectoryResult, TrajectorySteps, fly
 
 FLIGHT_OFFSET = 10
 
@@ -123,13 +124,16 @@ def _profile(burn) -> BurnProfile:
     return BurnProfile(duration=burn.duration, thrust=burn.thrust, mdot=burn.mdot)
 
 
-def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: bool = False) -> Evaluation:
+def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: bool = False,
+             ballistics_settings: BallisticsSettings = BallisticsSettings(),
+             steps: TrajectorySteps = TrajectorySteps()) -> Evaluation:
     """Evaluate N designs ((N, 16) array, :data:`DESIGN_SPACE` order) for ``propellant``.
 
     ``record=True`` fills ``flight.history`` for design 0 (for the explorer and plots).
+    ``ballistics_settings`` and ``steps`` set the discretisation (defaults: docs/benchmarks.md).
     """
     x = np.atleast_2d(np.array(x, dtype=float))
-    motor = evaluate_motor(x, propellant, payload=mission.payload)
+    motor = evaluate_motor(x, propellant, payload=mission.payload, ballistics_settings=ballistics_settings)
     b1, b2 = motor.ballistics.burn1, motor.ballistics.burn2
     motor_ok = motor.reason == 0
     # Rows whose motor failed fly a harmless stand-in (first good row or the unit centre):
@@ -137,7 +141,7 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
     with np.errstate(all="ignore"):
         m0 = np.where(motor_ok & np.isfinite(motor.m_0), motor.m_0, mission.payload * 2.0)
         flight = fly(motor.x if motor_ok.all() else _safe_x(motor.x, motor_ok, propellant),
-                     _profile(b1), _profile(b2), m0, mission=mission, record=record)
+                     _profile(b1), _profile(b2), m0, mission=mission, record=record, steps=steps)
         lam = np.where(motor_ok, mission.payload / m0, 0.0)
         flew = motor_ok & (flight.reason == 0)
         meets = flew & (flight.dh <= mission.tol_h) & (flight.dv <= mission.tol_v) & (
