@@ -11,6 +11,9 @@ COMMANDS = {
     "motor": "explorer.cmd_motor",
     "propellants": "explorer.cmd_propellants",
     "evaluate": "explorer.cmd_evaluate",
+    "explore": "explorer.cmd_explore",
+    "optimize": "explorer.cmd_optimize",
+    "sessions": "explorer.cmd_sessions",
 }
 
 

@@ -225,8 +225,7 @@ def _erosion_rate(D_t, of, p_c, of_st, s_fac):
     return s_fac * (0.025 / D_t) ** 0.2 * bracket * 1.0e-3
 
 
-@nb.njit(error_model="numpy", cache=True, parallel=True)
-def _burn_kernel(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
+def _burn_kernel_py(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
                  n, eta_c, eta_cf, of_st, s_fac, iters, iters0, mach_iters, tab, H, flags, ranges, end):
     """One burn for N designs: RK4 on (w = D_p^(2n+1), D_t, m_ox); fills H[field, i, k]."""
     N = D_p0.shape[0]
@@ -302,8 +301,7 @@ def _burn_kernel(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, K
         end[2, i] = mach
 
 
-@nb.njit(error_model="numpy", cache=True, parallel=True)
-def _ignite_kernel(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab, out):
+def _ignite_kernel_py(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab, out):
     """Operating point at an ignition with imposed mdot_ox, N designs: out rows (p_c, p_h, gamma)."""
     for i in nb.prange(D_p.shape[0]):
         r = _solve_given_mdot(m_ox[i], D_p[i], D_t[i], pc_guess[i], iters, k_fu[i], n, eta_c, tab)
@@ -327,6 +325,25 @@ def _exit_mach_cold(eps, gam):
     return mach
 
 
+def _compiled(py_func):
+    """Two compilations of one kernel: threaded over designs for large batches, serial
+    for small ones (a parallel region costs ~0.1-10 ms of thread wake-up, which would
+    dominate the explorer's one-design evaluations)."""
+    par = nb.njit(error_model="numpy", cache=True, parallel=True)(py_func)
+    ser = nb.njit(error_model="numpy", cache=True)(py_func)
+
+    def run(n, *args):
+        return (par if n >= PARALLEL_MIN_DESIGNS else ser)(*args)
+
+    return run
+
+
+#: batches smaller than this run the serial compilation of the kernels
+PARALLEL_MIN_DESIGNS = 64
+_burn_kernel = _compiled(_burn_kernel_py)
+_ignite_kernel = _compiled(_ignite_kernel_py)
+
+
 class MotorConstants:
     """Per-design constants of Eqs. 3-10, (N,) arrays, shared by the kernels and the
     reference integrator."""
@@ -347,7 +364,7 @@ class MotorConstants:
 
     def ignite(self, m_ox, D_p, D_t, pc_guess, iters):
         out = np.empty((3, D_p.shape[0]))
-        _ignite_kernel(np.ascontiguousarray(m_ox, dtype=float), np.ascontiguousarray(D_p, dtype=float),
+        _ignite_kernel(D_p.shape[0], np.ascontiguousarray(m_ox, dtype=float), np.ascontiguousarray(D_p, dtype=float),
                        np.ascontiguousarray(D_t, dtype=float), np.ascontiguousarray(pc_guess, dtype=float),
                        iters, self.k_fu, self.n, self.s.eta_cstar, self.tab, out)
         return out[0], out[1], out[2]
@@ -376,7 +393,7 @@ def _run_burn(mc: MotorConstants, D_p0, D_t0, duration, p_tk, Z, m_guess, pc_gue
     end = np.empty((3, N))
     f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
     s = mc.s
-    _burn_kernel(f(D_p0), f(D_t0), f(duration), f(p_tk), f(Z), f(m_guess), f(pc_guess), f(mach_guess), K,
+    _burn_kernel(N, f(D_p0), f(D_t0), f(duration), f(p_tk), f(Z), f(m_guess), f(pc_guess), f(mach_guess), K,
                  mc.k_fu, mc.a_m, mc.A_e, mc.n, s.eta_cstar, s.eta_cf, mc.of_st, mc.s_fac, s.secant_iterations,
                  s.ignition_iterations, s.mach_iterations, mc.tab, H, flags, ranges, end)
     t = (duration / K)[:, None] * np.arange(K + 1)[None, :]
@@ -426,13 +443,15 @@ def simulate(prop: Propellant, table: CEATable, x: dict, settings: BallisticsSet
                             of_range=(of_lo, of_hi))
 
 
-@nb.njit(error_model="numpy", cache=True, parallel=True)
-def _exit_mach_vec_kernel(eps, gam, out):
+def _exit_mach_vec_kernel_py(eps, gam, out):
     for i in nb.prange(eps.shape[0]):
         out[i] = _exit_mach_cold(eps[i], gam[i])
 
 
+_exit_mach_vec_kernel = _compiled(_exit_mach_vec_kernel_py)
+
+
 def _exit_mach_vec(eps, gam):
     out = np.empty(eps.shape[0])
-    _exit_mach_vec_kernel(np.ascontiguousarray(eps), np.ascontiguousarray(gam), out)
+    _exit_mach_vec_kernel(eps.shape[0], np.ascontiguousarray(eps), np.ascontiguousarray(gam), out)
     return out
