@@ -10,7 +10,7 @@ Every streamed run writes, in the sessions folder (default ``<repo>/sessions``,
 Rules: a session name is reserved by creating its JSON exclusively (``O_EXCL``); a taken
 name gets a suffix ``-1``, ``-2``... so nothing is ever overwritten. The JSON is rewritten
 atomically (temporary file + ``os.replace``) at the start (status ``running``), every
-``json_every`` iterations and at the end (``finished`` | ``stopped`` | ``failed``). The
+``json_every`` iterations (default every one) and at the end (``finished`` | ``stopped`` | ``failed``). The
 recording is flushed after every iteration: a Stop closes it properly (rerun footer
 written); a hard crash leaves a footer-less file that rerun still reads (``stream()``,
 the viewer) and :func:`repair_recording` can rewrite with a footer; its JSON stays
@@ -132,7 +132,7 @@ class SessionRecorder:
 
     def __init__(self, propellant: str, seed: int, settings: dict | None = None, sessions_dir=None,
                  live=None, own_live: bool = False, recording_id: str | None = None,
-                 resumed_from: str | None = None, on_best: Callable | None = None, json_every: int = 5,
+                 resumed_from: str | None = None, on_best: Callable | None = None, json_every: int = 1,
                  iterations_target: int | None = None, **streamer_kw):
         if propellant not in PROPELLANTS:
             raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
@@ -187,7 +187,7 @@ class SessionRecorder:
             created_utc=_utc_iso(self.created), updated_utc=_utc_iso(), pid=os.getpid(),
             settings=self.settings, iterations_done=self.iterations_done, iterations_target=self.iterations_target,
             recording=self.rrd_path.name, recording_id=s.recording_id,
-            checkpoint=self.checkpoint_path.name if self.checkpoint_path.exists() else None,
+            checkpoint=self.checkpoint_path.name,  # written every checkpoint_every iterations and at the end
             resumed_from=self.resumed_from, error=self.error,
             best_iteration=s.best_iteration,
             best_cost=_finite(float(s.best_cost)) if s.best_design is not None else None,
@@ -308,11 +308,9 @@ def resume_session(session, iterations: int | None = None, sessions_dir=None, li
     if status in ("finished", "running"):
         raise ValueError(f"session {old['name']!r} is {status}; only stopped, interrupted or failed sessions "
                          "can be resumed")
-    if not old.get("checkpoint"):
-        raise ValueError(f"session {old['name']!r} has no checkpoint to resume from")
-    ckpt = folder / old["checkpoint"]
+    ckpt = folder / (old.get("checkpoint") or f"{old['name']}.ckpt.npz")
     if not ckpt.exists():
-        raise ValueError(f"checkpoint {str(ckpt)!r} of session {old['name']!r} does not exist")
+        raise ValueError(f"session {old['name']!r} has no checkpoint to resume from ({str(ckpt)!r} does not exist)")
     st = old.get("settings") or {}
     total = int(iterations if iterations is not None else st.get("iterations", old.get("iterations_target") or 0))
     every = int(st.get("checkpoint_every", 5))

@@ -38,6 +38,7 @@ Cost: per iteration a few scalar rows and the two point clouds (subsampled to
 from __future__ import annotations
 
 import argparse
+import atexit
 import math
 import os
 import shutil
@@ -180,6 +181,7 @@ class LiveViewer:
         out = subprocess.DEVNULL if quiet else None
         self.cmd = cmd
         self.proc = subprocess.Popen(cmd, stdout=out, stderr=out, stdin=subprocess.DEVNULL, env=env)
+        atexit.register(self.stop)  # never leave a server behind when the process exits
         try:
             _wait_port(host, self.grpc_port, startup_timeout, self.proc)
             if self.web_port:

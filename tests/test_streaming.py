@@ -1,0 +1,325 @@
+"""Rerun streaming and sessions (issue 6): recordings read back with rerun's own reader
+and CLI, JSON round trip through the evaluator, Stop / crash / resume, replay checks."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+import urllib.request
+import warnings
+from pathlib import Path
+
+# rerun's analytics pipeline is off when CI is set; the SDK's OTLP tracing needs TELEMETRY_ENABLED=true
+os.environ.setdefault("CI", "1")
+os.environ["TELEMETRY_ENABLED"] = "false"
+
+import numpy as np
+import pytest
+
+from explorer import cmd_sessions
+from explorer import sessions as S
+from explorer.streaming import (DEFAULT_CLOUD_AXES, LiveViewer, RerunStreamer, add_rerun_arguments,
+                                rerun_binary, streamer_from_args)
+from model.design import Design
+from model.evaluate import evaluate
+from model.study import default_options
+
+PROP = "lox-wax"
+N = 40  # particles: small, every test stays within seconds
+
+
+def read_rrd(path: Path) -> dict:
+    """entity path -> {"iterations": sorted iteration values, "batches": [record batches]}
+    read with rerun's own chunk reader (rerun.chunk.RrdReader)."""
+    from rerun.chunk import RrdReader
+
+    out: dict = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # footer-less files warn about a full scan
+        reader = RrdReader(path)
+        for ch in reader.stream():
+            e = out.setdefault(ch.entity_path, {"iterations": [], "batches": [], "static": False})
+            b = ch.to_record_batch()
+            e["batches"].append(b)
+            if "iteration" in b.schema.names:
+                e["iterations"] += b.column("iteration").to_pylist()
+            e["static"] |= ch.is_static
+    for e in out.values():
+        e["iterations"] = sorted(e["iterations"])
+    return out
+
+
+def scalar_at(entities: dict, path: str, iteration: int) -> float:
+    for b in entities[path]["batches"]:
+        if "iteration" not in b.schema.names:
+            continue  # the static style row
+        its = b.column("iteration").to_pylist()
+        if iteration in its:
+            return float(b.column("Scalars:scalars").to_pylist()[its.index(iteration)][0])
+    raise KeyError(f"{path} has no value at iteration {iteration}")
+
+
+def recording_ids(path: Path) -> list[str]:
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return [s.recording_id for s in RrdReader(path).recordings()]
+
+
+def rrd_verify(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=60)
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sessions")
+    d, rec = S.run_session(PROP, iterations=3, seed=5, options=default_options(N), sessions_dir=folder)
+    return folder, d, rec
+
+
+EXPECTED = {
+    "/convergence/cost/best", "/convergence/cost/median", "/convergence/mean_cost", "/convergence/lambda/best",
+    "/convergence/feasible_share/batch", "/convergence/errors/dh", "/convergence/errors/dv",
+    "/convergence/errors/dtheta", "/particles/pso", "/particles/ga", "/particles/best", "/scene/moon",
+    "/scene/target_orbit", "/scene/best_arc", "/best/design", "/motor/thrust/curve", "/motor/of/curve",
+    "/motor/p_c/curve", "/motor/mass_flow/curve",
+}
+
+
+def test_recording_reads_back_with_expected_entities_and_iterations(finished):
+    folder, d, rec = finished
+    assert d["status"] == "finished" and d["iterations_done"] == 3
+    assert rec.rrd_path.name == d["recording"] and rec.rrd_path.parent == folder
+    assert rec.rrd_path.name.endswith(f"_{PROP}_s5.rrd")
+    r = rrd_verify(rec.rrd_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert S.has_footer(rec.rrd_path)
+    ents = read_rrd(rec.rrd_path)
+    assert EXPECTED <= set(ents), sorted(EXPECTED - set(ents))
+    for path in ("/convergence/cost/best", "/particles/pso", "/particles/ga"):
+        assert ents[path]["iterations"] == [0, 1, 2, 3], path
+    assert ents["/scene/moon"]["static"]
+    # the particle clouds hold both whole populations (N split PSO / GA)
+    pso = ents["/particles/pso"]["batches"][0].column("Points3D:positions").to_pylist()[0]
+    ga = ents["/particles/ga"]["batches"][0].column("Points3D:positions").to_pylist()[0]
+    assert len(pso) + len(ga) == N
+    assert all(0.0 <= c <= 1.0 for p in pso + ga for c in p)
+    # best cost never increases along the recording
+    best = [scalar_at(ents, "/convergence/cost/best", i) for i in range(4)]
+    assert all(b1 <= b0 for b0, b1 in zip(best, best[1:]))
+    assert best[-1] == pytest.approx(d["best_cost"], rel=1e-12)
+    assert recording_ids(rec.rrd_path) == [d["recording_id"]]
+
+
+def test_json_round_trips_into_the_evaluator(finished):
+    folder, d, rec = finished
+    j = json.loads(rec.json_path.read_text())
+    assert j["format"] == S.SESSION_FORMAT and j["status"] == "finished"
+    assert j["seed"] == 5 and j["settings"]["particles"] == N and j["settings"]["iterations"] == 3
+    design = Design.from_dict(j["design"])
+    ev = evaluate(design.to_array()[None, :], design.propellant)
+    ents = read_rrd(rec.rrd_path)
+    logged = scalar_at(ents, "/convergence/lambda/best", 3)
+    assert float(ev.lam[0]) == pytest.approx(j["best_lambda"], rel=1e-12)
+    assert float(ev.lam[0]) == pytest.approx(logged, rel=1e-12)
+    assert float(ev.cost[0]) == pytest.approx(j["best_cost"], rel=1e-12)
+    assert S.best_design(rec.name, folder) == design
+
+
+def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
+    stop = threading.Event()
+
+    def stopper(st):
+        if st.iteration == 2:
+            stop.set()
+
+    d, rec = S.run_session(PROP, iterations=5, seed=2, options=default_options(N), sessions_dir=tmp_path,
+                           stop=stop, callbacks=[stopper], checkpoint_every=10)
+    assert d["status"] == "stopped" and d["iterations_done"] == 2
+    j = json.loads(rec.json_path.read_text())
+    assert j["status"] == "stopped" and j["checkpoint"] == rec.checkpoint_path.name
+    assert rec.checkpoint_path.exists()
+    assert rrd_verify(rec.rrd_path).returncode == 0
+    assert read_rrd(rec.rrd_path)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
+    assert [r["status"] for r in S.list_sessions(tmp_path)] == ["stopped"]
+
+    d2, rec2 = S.resume_session(rec.name, sessions_dir=tmp_path)
+    assert d2["status"] == "finished" and d2["iterations_done"] == 5 and d2["resumed_from"] == rec.name
+    assert rec2.name != rec.name
+    assert json.loads(rec.json_path.read_text())["resumed_by"] == rec2.name
+    ents2 = read_rrd(rec2.rrd_path)
+    assert ents2["/convergence/cost/best"]["iterations"] == [3, 4, 5]
+    assert recording_ids(rec2.rrd_path) == recording_ids(rec.rrd_path)  # one recording over both files
+    # resuming is exact: same result as an uninterrupted run
+    full, _ = S.run_session(PROP, iterations=5, seed=2, options=default_options(N), sessions_dir=tmp_path / "full")
+    assert d2["best_cost"] == full["best_cost"]
+    assert d2["design"] == full["design"]
+    with pytest.raises(ValueError, match="finished"):
+        S.resume_session(rec2.name, sessions_dir=tmp_path)
+
+
+def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
+    script = textwrap.dedent(f"""
+        import os, signal
+        from explorer.sessions import run_session
+        from model.study import default_options
+        def crash(st):
+            if st.iteration == 2:
+                os.kill(os.getpid(), signal.SIGKILL)
+        run_session({PROP!r}, iterations=6, seed=1, options=default_options({N}), sessions_dir={str(tmp_path)!r},
+                    callbacks=[crash], checkpoint_every=1)
+    """)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    p = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == -9, p.stderr
+    (row,) = S.list_sessions(tmp_path)
+    assert row["status"] == "interrupted"
+    rrd = row["recording"]
+    assert not S.has_footer(rrd)
+    # rerun reads the cut stream: every iteration that was flushed is there
+    assert read_rrd(rrd)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
+    assert S.resolve_recording(rrd, tmp_path) == rrd.resolve()
+    assert S.repair_recording(rrd) is True
+    assert rrd_verify(rrd).returncode == 0
+    assert read_rrd(rrd)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
+    assert S.repair_recording(rrd) is False
+    # the interrupted session resumes from its checkpoint (iteration 1 or 2 was saved)
+    d2, rec2 = S.resume_session(row["name"], iterations=3, sessions_dir=tmp_path)
+    assert d2["status"] == "finished" and d2["iterations_done"] == 3
+
+
+def test_sessions_are_never_overwritten(tmp_path):
+    a = S.SessionRecorder(PROP, 0, {}, sessions_dir=tmp_path)
+    b = S.SessionRecorder(PROP, 0, {}, sessions_dir=tmp_path)
+    try:
+        assert a.name != b.name and a.rrd_path.exists() and b.rrd_path.exists()
+        if a.name[:16] == b.name[:16]:  # same second: the second got a suffix
+            assert b.name == a.name + "-1"
+    finally:
+        a.fail("test"), b.fail("test")
+    with pytest.raises(ValueError, match="never overwritten"):
+        RerunStreamer(PROP, a.rrd_path)
+    assert json.loads(a.json_path.read_text())["status"] == "failed"
+
+
+def test_bad_input_gives_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="propellant"):
+        RerunStreamer("kerosene", tmp_path / "x.rrd")
+    with pytest.raises(ValueError, match="cloud_axes entry 'nope'"):
+        RerunStreamer(PROP, tmp_path / "x.rrd", cloud_axes=("L_g", "t_1", "nope"))
+    with pytest.raises(ValueError, match="path .* or a grpc_url"):
+        RerunStreamer(PROP)
+    outside = tmp_path / "elsewhere.rrd"
+    outside.write_bytes(b"RRF2")
+    folder = tmp_path / "sessions"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="not inside the sessions folder"):
+        S.resolve_recording(outside, folder)
+    with pytest.raises(ValueError, match="does not exist"):
+        S.resolve_recording(folder / "missing.rrd", folder)
+    (folder / "junk.rrd").write_bytes(b"this is not a recording")
+    with pytest.raises(ValueError, match="corrupt"):
+        S.resolve_recording("junk.rrd", folder)
+    (folder / "trunc.rrd").write_bytes(b"RRF2\x00\x29garbage")
+    with pytest.raises(ValueError, match="corrupt"):
+        S.resolve_recording("trunc", folder)
+    (folder / "bad.json").write_text("{not json")
+    rows = {r["name"]: r for r in S.list_sessions(folder)}
+    assert rows["bad"]["status"] == "corrupt" and "corrupt" in rows["bad"]["message"]
+    with pytest.raises(ValueError, match="corrupt"):
+        S.load_session("bad", folder)
+
+
+def test_sessions_command_lists_and_replay_refuses_outside(finished, tmp_path, capsys):
+    folder, d, rec = finished
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    cmd_sessions.add_parser(sub)
+    args = parser.parse_args(["sessions", "--sessions-dir", str(folder)])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert rec.name in out and "finished" in out and f"{d['best_lambda']:.4f}" in out
+    args = parser.parse_args(["replay", str(tmp_path / "x.rrd"), "--sessions-dir", str(folder)])
+    with pytest.raises(ValueError, match="not inside the sessions folder"):
+        args.run(args)
+
+
+def test_replay_server_binds_localhost_and_stops(finished):
+    folder, d, rec = finished
+    path = S.resolve_recording(rec.rrd_path, folder)
+    with LiveViewer("web", paths=[path]) as v:
+        assert v.url.startswith(f"http://127.0.0.1:{v.web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A")
+        page = urllib.request.urlopen(f"http://127.0.0.1:{v.web_port}/", timeout=10).read().decode()
+        assert "rerun" in page.lower()
+        pid = v.proc.pid
+    assert v.proc.poll() is not None
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+
+
+def test_streamer_from_args(tmp_path):
+    p = argparse.ArgumentParser()
+    add_rerun_arguments(p)
+    assert streamer_from_args(p.parse_args([]), PROP, 0) is None
+    args = p.parse_args(["--session", "--sessions-dir", str(tmp_path)])
+    rec = streamer_from_args(args, PROP, 7, {"particles": 10})
+    try:
+        assert rec.name.endswith(f"_{PROP}_s7") and rec.live is None
+    finally:
+        rec.fail("test")
+    with pytest.raises(SystemExit):
+        p.parse_args(["--rerun", "--spawn"])
+
+
+class FakeSession:
+    """What the explorer's ExplorerSession offers the panel (show_design, set_best_design)."""
+
+    def __init__(self):
+        self.shown, self.best = [], []
+
+    def show_design(self, design, label=""):
+        self.shown.append((design, label))
+
+    def set_best_design(self, design, label="", info=""):
+        self.best.append((design, info))
+
+
+def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
+    import viser
+
+    from explorer.optimise_panel import add_optimise_panel
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    api = FakeSession()
+    try:
+        panel = add_optimise_panel(server.gui, api, sessions_dir=tmp_path, live_viewer=True)
+        panel.w_particles.value, panel.w_iterations.value, panel.w_seed.value = N, 3, 4
+        panel.start()
+        assert panel.running and panel.w_start.disabled
+        assert panel.wait(120)
+        assert panel.error is None, panel.error
+        d = panel.result
+        assert d["status"] == "finished" and d["iterations_done"] == 3
+        assert panel.w_progress.value == pytest.approx(100.0)
+        assert "127.0.0.1" in panel.w_link.content
+        assert api.best and api.shown[-1][0].to_dict() == d["design"]
+        assert panel.w_sessions.value == panel.recorder.name
+        panel.w_sessions.value = panel.recorder.name
+        api.shown.clear()
+        panel.load_selected()
+        assert api.shown[0][0] == Design.from_dict(d["design"])
+        # Stop: the run ends after the current iteration, marked stopped
+        panel.w_iterations.value = 50
+        panel.start()
+        panel.stop()
+        assert panel.wait(120)
+        assert panel.result["status"] == "stopped" and panel.result["iterations_done"] < 50
+    finally:
+        panel.close()
+        server.stop()
+    assert panel.live is None or not panel.live.running
