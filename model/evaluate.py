@@ -136,13 +136,17 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
     motor = evaluate_motor(x, propellant, payload=mission.payload, ballistics_settings=ballistics_settings)
     b1, b2 = motor.ballistics.burn1, motor.ballistics.burn2
     motor_ok = motor.reason == 0
-    # Rows whose motor failed fly a harmless stand-in (first good row or the unit centre):
-    # their result is discarded, but the batch stays one vectorised call.
+    # Every row is flown, also those whose motor breaks a design rule (J_0, D_e <= D_c, ...):
+    # their numbers are finite and the report shows what the design would do. Only rows
+    # without a usable mass or inside the bounds fly a harmless stand-in. Such rows keep
+    # the worst cost whatever they fly.
     with np.errstate(all="ignore"):
-        m0 = np.where(motor_ok & np.isfinite(motor.m_0), motor.m_0, mission.payload * 2.0)
-        flight = fly(motor.x if motor_ok.all() else _safe_x(motor.x, motor_ok, propellant),
+        usable = np.isfinite(motor.m_0) & (motor.m_0 > mission.payload)
+        m0 = np.where(usable, motor.m_0, mission.payload * 2.0)
+        oob = motor.reason == MotorReason.OUT_OF_BOUNDS
+        flight = fly(_safe_x(motor.x, ~oob, propellant) if oob.any() else motor.x,
                      _profile(b1), _profile(b2), m0, mission=mission, record=record, steps=steps)
-        lam = np.where(motor_ok, mission.payload / m0, 0.0)
+        lam = np.where(usable, mission.payload / m0, 0.0)
         flew = motor_ok & (flight.reason == 0)
         meets = flew & (flight.dh <= mission.tol_h) & (flight.dv <= mission.tol_v) & (
             flight.dtheta <= mission.tol_theta)
