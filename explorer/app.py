@@ -87,15 +87,17 @@ def default_design(propellant: str) -> tuple[Design, str]:
     raise ValueError(f"no preset for propellant = {propellant!r}")  # pragma: no cover
 
 
-def saved_session_designs(root: Path | str = "sessions") -> dict[str, Design]:
+def saved_session_designs(root: Path | str = "sessions", limit: int = 20) -> dict[str, Design]:
     """Best designs of saved optimisation sessions: every ``<root>/<session>/best.json`` or
-    ``result.json`` that :meth:`model.design.Design.load` reads (a design, or a report with
-    a ``"design"`` key). Unreadable files are skipped. Keys: ``"session <name>"``."""
+    ``result.json`` (what ``lunar-ascent optimize`` writes) that :meth:`model.design.Design.load`
+    reads (a design, or an object with a ``"design"`` key). Unreadable files are skipped; the
+    ``limit`` most recent folders are kept. Keys: ``"session <folder name>"``."""
     out: dict[str, Design] = {}
     root = Path(root)
     if not root.is_dir():
         return out
-    for sub in sorted(p for p in root.iterdir() if p.is_dir()):
+    subs = sorted((p for p in root.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime)[-limit:]
+    for sub in sorted(subs):
         for fname in ("best.json", "result.json"):
             f = sub / fname
             if f.is_file():
@@ -183,6 +185,19 @@ def burn_series(ev: Evaluation) -> dict[str, np.ndarray]:
     return out
 
 
+def flown_history(history: dict | None) -> dict | None:
+    """The history up to where the vehicle meets the surface (the record of a crashing
+    design carries on below it), so the arc, marker and plots end where the flight does."""
+    if history is None:
+        return None
+    alt = np.asarray(history["altitude"], float)
+    below = np.nonzero(alt[1:] < 0.0)[0]
+    if below.size == 0:
+        return history
+    n = int(below[0]) + 2  # keep the first sample below the surface: the arc touches it
+    return {k: (v[:n] if isinstance(v, np.ndarray) and v.shape[:1] == alt.shape else v) for k, v in history.items()}
+
+
 def plot_arrays(ev: Evaluation, history: dict | None) -> dict[str, tuple[np.ndarray, ...]]:
     """uPlot data (x first) for the five plots, in display units."""
     plots: dict[str, tuple[np.ndarray, ...]] = {}
@@ -220,7 +235,7 @@ def compute_view(design: Design, mission: Mission = DEFAULT_MISSION, sections: i
             mesh_d = rocket_meshes(geom, sections=sections, cutaway=cutaway)
     except (ValueError, ArithmeticError) as e:  # e.g. a motor too degenerate to draw
         geom, mesh_d, mesh_err = None, {}, str(e)
-    history = ev.flight.history if motor_ok else None
+    history = flown_history(ev.flight.history) if motor_ok else None
     vd = ViewData(design=design, evaluation=ev, report=rep, reason=reason, motor_ok=motor_ok, geometry=geom,
                   meshes=mesh_d, mesh_error=mesh_err, history=history, plots=plot_arrays(ev, history))
     vd.compute_s = time.perf_counter() - t0
@@ -238,7 +253,7 @@ def headline_markdown(vd: ViewData) -> str:
     r = vd.report
     ok = vd.reason == Reason.FEASIBLE
     status = "**FEASIBLE**: " if ok else f"**NOT FEASIBLE** ({Reason(vd.reason).name}): "
-    return (f"{'✅' if ok else '❌'} {status}{reason_text(vd.reason)}\n\n"
+    return (f"{status}{reason_text(vd.reason)}\n\n"
             f"| λ = m_u/m_0 | m_0 [kg] | m_f [kg] | cost |\n|---|---|---|---|\n"
             f"| λ = {_fmt(_f(r, 'lambda'), '.4f')} | {_fmt(_f(r, 'm_0'), '.2f')} | {_fmt(_f(r, 'm_f'), '.2f')} "
             f"| {_fmt(_f(r, 'cost'), '.5g')} |")
@@ -252,7 +267,15 @@ def constraint_rows(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> list[tu
     rows = [("dh", _f(r, "dh"), mission.tol_h, "m"), ("dv", _f(r, "dv"), mission.tol_v, "m/s"),
             ("dθ", _f(r, "dtheta_deg"), mission.tol_theta_deg, "deg"),
             ("max a_x", _f(r, "a_x_max_g"), mission.a_x_limit_g, "g")]
-    out = [(n, v, tol, u, (bool(v <= tol) if flew and np.isfinite(v) else None)) for n, v, tol, u in rows]
+    out = []
+    for n, v, tol, u in rows:
+        if not vd.motor_ok or not np.isfinite(v):
+            ok = None  # the motor cannot work: nothing flew
+        elif not flew and n != "max a_x":
+            ok = False  # the flight ended early: the orbit is not reached
+        else:
+            ok = bool(v <= tol)
+        out.append((n, v, tol, u, ok))
     out.append(("max TVC angle", _f(r, "tvc_max_deg"), float("nan"), "deg", None))
     return out
 
@@ -260,7 +283,7 @@ def constraint_rows(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> list[tu
 def constraints_markdown(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> str:
     lines = ["| constraint | value | limit | |", "|---|---|---|---|"]
     for n, v, tol, u, ok in constraint_rows(vd, mission):
-        mark = "—" if ok is None else ("PASS ✅" if ok else "FAIL ❌")
+        mark = "n/a" if ok is None else ("**PASS**" if ok else "**FAIL**")
         lim = "—" if not np.isfinite(tol) else f"≤ {tol:g} {u}"
         if not vd.motor_ok:
             v = float("nan")
@@ -607,13 +630,13 @@ class ExplorerSession:
         try:
             v = parse_value(name, self.w_exact_text.value, self.design.propellant)
         except ValueError as e:
-            self.w_exact_msg.content = f"❌ {e}"
+            self.w_exact_msg.content = f"**error:** {e}"
             return
         self.w_exact_msg.content = f"set {name} = {v:g}"
         self.set_variable(name, v)
 
     def _message(self, text: str):
-        self.w_exact_msg.content = f"⚠️ {text}"
+        self.w_exact_msg.content = f"**note:** {text}"
 
     # ------------------------------------------------------------------ worker
     def request(self) -> None:
@@ -647,7 +670,7 @@ class ExplorerSession:
                 log.exception("explorer redraw failed")
                 self.errors.append(repr(e))
                 try:
-                    self.w_status.content = f"❌ internal error while drawing this design: {e}"
+                    self.w_status.content = f"**internal error**  while drawing this design: {e}"
                 except Exception:  # pragma: no cover - session already torn down
                     pass
             with self._lock:
@@ -661,6 +684,7 @@ class ExplorerSession:
         compare = None
         if self.w_view.value == VIEWS[1]:
             compare = self._compare_views(vd)
+        first = self.view is None
         with self.app.server.atomic():
             self.view = vd
             label = self.design_label or ""
@@ -681,6 +705,8 @@ class ExplorerSession:
             if compare is not None:
                 self._draw_compare(compare)
             self._update_time_slider(vd)
+            if first:
+                self._set_camera(self.w_view.value, vd)
         self.app.server.flush()
 
     # ------------------------------------------------------------------ scene
@@ -690,7 +716,8 @@ class ExplorerSession:
         self.h_rocket = sc.add_frame("/rocket", show_axes=False)
         self.h_compare = sc.add_frame("/compare", show_axes=False, visible=False)
         self.h_moon = sc.add_frame("/moon", show_axes=False, visible=False)
-        sc.add_icosphere("/moon/surface", radius=R, color=(150, 150, 150), subdivisions=5)
+        sc.add_icosphere("/moon/surface", radius=R, color=(150, 150, 150), subdivisions=4,
+                         cast_shadow=False, receive_shadow=False)
         ang = np.linspace(0.0, 2.0 * np.pi, 257)
         ro = self.mission.r_target / MOON_UNIT_M
         ring = np.column_stack([ro * np.cos(ang), ro * np.sin(ang), np.zeros_like(ang)])
@@ -698,7 +725,8 @@ class ExplorerSession:
                              colors=(255, 255, 255), thickness=1.5, thickness_units="screen")
         sc.add_label("/moon/target_orbit/label", f"target orbit {self.mission.h_target / 1e3:g} km",
                      position=(0.0, -ro, 0.0))
-        self.h_marker = sc.add_icosphere("/moon/marker", radius=2.0, color=(255, 255, 0), position=(R, 0.0, 0.0))
+        self.h_marker = sc.add_icosphere("/moon/marker", radius=2.0, color=(255, 255, 0), position=(R, 0.0, 0.0),
+                                         cast_shadow=False, receive_shadow=False)
         self.h_marker_label = sc.add_label("/moon/marker/label", "t = 0 s", position=(0.0, 0.0, 3.0))
         if self.client is not None:
             self._set_camera(VIEWS[0])
@@ -709,14 +737,18 @@ class ExplorerSession:
         cam = self.client.camera
         if view == VIEWS[2]:
             R = self.mission.R_moon / MOON_UNIT_M
-            cam.position, cam.look_at, cam.up_direction = (0.0, -1.2 * R, 2.6 * R), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+            # nearly top-down on the orbit plane, so the whole arc and the target ring show
+            cam.position, cam.look_at, cam.up_direction = (0.0, -0.6 * R, 3.0 * R), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
         else:
             L = 4.0
             g = (vd or self.view).geometry if (vd or self.view) is not None else None
             if g is not None:
                 L = float(g.L_tot)
             x0 = 0.0 if view == VIEWS[0] else 0.5 * self._compare_spacing()
-            cam.position, cam.look_at = (x0 + 1.1 * L, -1.4 * L, 0.7 * L), (x0, 0.0, 0.45 * L)
+            # looking into the cut-away quadrant (x > 0, y < 0, azimuth 315 deg) from slightly above
+            span = L if view == VIEWS[0] else max(L, 1.2 * self._compare_spacing())
+            cam.position = (x0 + 1.05 * span, -1.05 * span, 0.75 * span)
+            cam.look_at = (x0, 0.0, 0.5 * L)
             cam.up_direction = (0.0, 0.0, 1.0)
 
     def _compare_spacing(self) -> float:
@@ -741,7 +773,7 @@ class ExplorerSession:
         h = self.scene.add_mesh_simple(path, vertices=np.asarray(mesh.vertices, np.float32),
                                        faces=np.asarray(mesh.faces, np.uint32), color=component_color(name),
                                        opacity=self._mesh_opacity(name), side="double", position=position,
-                                       flat_shading=False)
+                                       flat_shading=False, cast_shadow=False, receive_shadow=False)
         self._scene_handles[path] = h
 
     def _remove_missing(self, prefix: str, keep: set[str]):
@@ -918,13 +950,13 @@ class ExplorerApp:
     propellant : initial propellant of new tabs.
     design : initial design (default: :func:`default_design`).
     host, port : where to serve (port 0 = a free port).
-    sessions_dir : folder of saved optimisation sessions offered as presets.
+    sessions_dirs : folders of saved optimisation sessions (``<dir>/<run>/result.json``) offered as presets.
     debounce_s : the worker waits this long after a change before evaluating [s].
     """
 
     def __init__(self, propellant: str = "lox-wax", design: Design | None = None, design_label: str = "",
                  host: str = "127.0.0.1", port: int = 8080, mission: Mission = DEFAULT_MISSION,
-                 sessions_dir: Path | str = "sessions", sections: int = 48, debounce_s: float = 0.005):
+                 sessions_dirs=("sessions", "out"), sections: int = 48, debounce_s: float = 0.005):
         import viser
 
         if propellant not in PROPELLANTS:
@@ -936,7 +968,7 @@ class ExplorerApp:
         self.design = design
         self.design_label = design_label
         self.mission = mission
-        self.sessions_dir = Path(sessions_dir)
+        self.sessions_dirs = [Path(sessions_dirs)] if isinstance(sessions_dirs, (str, Path)) else [Path(d) for d in sessions_dirs]
         self.sections = int(sections)
         self.debounce_s = float(debounce_s)
         self.optimise_hooks: list[Callable[[ExplorerSession], None]] = []
@@ -961,7 +993,10 @@ class ExplorerApp:
         return f"http://{host}:{self.port}"
 
     def session_designs(self) -> dict[str, Design]:
-        return saved_session_designs(self.sessions_dir)
+        out: dict[str, Design] = {}
+        for d in self.sessions_dirs:
+            out.update(saved_session_designs(d))
+        return out
 
     def create_session(self, gui=None, scene=None, client=None) -> ExplorerSession:
         """A session on ``gui``/``scene`` (default: the server-wide ones, for tests)."""

@@ -17,7 +17,8 @@ def add_parser(sub):
                         "when shipped, else paper-<propellant>)")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free port)")
-    p.add_argument("--sessions-dir", default="sessions", help="saved optimisation sessions offered as presets")
+    p.add_argument("--sessions-dir", dest="sessions_dirs", action="append", default=None,
+                   help="folder of saved optimisation runs (<dir>/<run>/result.json) offered as presets; repeatable (default: sessions/ and out/)")
     p.set_defaults(run=run)
 
 
@@ -46,6 +47,6 @@ def run(args) -> int:
     # slider move is as fast as the rest.
     evaluate_design(design if design is not None else default_design(prop)[0])
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
-                      sessions_dir=args.sessions_dir)
+                      sessions_dirs=args.sessions_dirs or ("sessions", "out"))
     serve(app)
     return 0

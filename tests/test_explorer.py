@@ -21,7 +21,7 @@ from model.propellants import PROPELLANTS
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
-    a = X.ExplorerApp(port=0, sessions_dir=tmp_path_factory.mktemp("sessions"), debounce_s=0.0)
+    a = X.ExplorerApp(port=0, sessions_dirs=[tmp_path_factory.mktemp("sessions")], debounce_s=0.0)
     yield a
     a.stop()
 
@@ -63,7 +63,9 @@ def test_slider_change_updates_readouts_and_constraints(session):
     flew = ev.reason[0] not in range(1, 19)
     for key, rk, tol in (("dh", "dh", DEFAULT_MISSION.tol_h), ("dv", "dv", DEFAULT_MISSION.tol_v),
                          ("dθ", "dtheta_deg", DEFAULT_MISSION.tol_theta_deg)):
-        assert rows[key][4] == ((rep[rk] <= tol) if flew else None)
+        assert rows[key][4] == ((rep[rk] <= tol) if flew else False)
+    assert rows["max a_x"][4] == (rep["a_x_max_g"] <= DEFAULT_MISSION.a_x_limit_g)
+    assert session.w_constraints.content.count("**PASS**") == sum(r[4] is True for r in rows.values())
     assert f"{rep['dv']:.4g} m/s" in session.w_constraints.content
     # Table 6 readout shows the model's masses
     assert f"{rep['m_ox']:.4g} kg" in session.w_t6.content
@@ -141,6 +143,7 @@ def test_infeasible_motor_shows_reason_not_traceback(session):
     assert int(ev.reason[0]) == Reason.EXIT_WIDER_THAN_CASE
     assert reason_text(ev.reason[0]) in session.w_headline.content
     assert "no trajectory" in session.w_time_readout.content
+    assert all(r[4] is None for r in X.constraint_rows(session.view))  # nothing flew: n/a, not FAIL
     assert session.errors == []
 
 
@@ -223,7 +226,7 @@ def test_plots_hold_model_histories(session):
     tp, pc, dt = session.w_plots["pressure"].data
     np.testing.assert_allclose(pc, b["p_c"] / 1e5)
     ta, alt = session.w_plots["altitude"].data
-    np.testing.assert_allclose(alt, ev.flight.history["altitude"] / 1e3)
+    np.testing.assert_allclose(alt, X.flown_history(ev.flight.history)["altitude"] / 1e3)
 
 
 def test_two_sessions_are_independent(app):
@@ -292,3 +295,11 @@ def test_cli_parser_and_opening_design(tmp_path):
                                                       "--propellant", "h2o2-hdpe"]))
     with pytest.raises(ValueError, match="--port"):
         cmd_explore.run(parser.parse_args(["explore", "--port", "70000"]))
+
+
+def test_flown_history_stops_at_the_surface():
+    ev = evaluate_design(get_preset("paper-lox-wax"))  # its coast arc dips below the surface
+    h = X.flown_history(ev.flight.history)
+    alt = h["altitude"]
+    assert np.all(alt[1:-1] >= 0.0) and alt[-1] < 0.0 and len(alt) < len(ev.flight.history["altitude"])
+    assert all(len(h[k]) == len(alt) for k in ("t", "r", "phase", "speed"))
