@@ -46,8 +46,8 @@ GAMMA_MODE = "frozen_chamber"
 
 #: Default grids (see docs/propellants.md for why). Pressure log-spaced [Pa].
 DEFAULT_GRID = {
-    "lox-wax": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 16.0, "n_of": 160},
-    "h2o2-hdpe": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 40.0, "n_of": 180},
+    "lox-wax": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 40.0, "n_of": 200},
+    "h2o2-hdpe": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 140.0, "n_of": 230},
 }
 
 

@@ -170,7 +170,7 @@ class CEATable:
 
     #: samples per axis of the dense PCHIP resampling used by :meth:`lookup`
     DENSE_P = 241
-    DENSE_OF = 961
+    DENSE_OF = 1201
 
     def __init__(self, path):
         with np.load(path, allow_pickle=False) as z:

@@ -31,9 +31,10 @@ def test_table_loads_with_monotone_grid_and_meta(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_cstar_and_gamma_in_plausible_ranges(name):
     t = load_table(name)
-    # Hydrocarbon/oxygen-carrier combustion: c* between ~800 m/s (very fuel-rich,
-    # cold) and ~1900 m/s (stoichiometric LOX); frozen gamma between 1.1 and 1.35.
-    assert 800.0 < t.cstar.min() and t.cstar.max() < 1900.0
+    # Hydrocarbon/oxygen-carrier combustion: c* between ~700 m/s (the cold ends: very
+    # fuel-rich, or O/F 40 of nearly pure LOX) and ~1900 m/s (near-stoichiometric LOX);
+    # frozen gamma between 1.1 and 1.35.
+    assert 700.0 < t.cstar.min() and t.cstar.max() < 1900.0
     assert 1.10 < t.gamma.min() and t.gamma.max() < 1.35
     # c* peaks fuel-rich of stoichiometric, at every pressure.
     of_peak = t.of[np.argmax(t.cstar, axis=1)]
