@@ -41,7 +41,7 @@ __all__ = [
 #: "Choosing the defaults"): feasible and within 1 % of the final lambda in < 2 min on
 #: the 2-core reference machine for both propellants, >= 4 of 5 seeds.
 DEFAULT_PARTICLES = 2000
-DEFAULT_ITERATIONS = 300
+DEFAULT_ITERATIONS = 200
 
 RESULT_FORMAT = "lunar-ascent-result-1"
 
