@@ -1,0 +1,294 @@
+"""Evaluation backends (model/backends.py, explorer/backend_cli.py; issue 7).
+
+One local Dask cluster of two single-threaded worker processes serves the module. The
+reference is always the in-process evaluation with the same chunk boundaries; whether
+the coupled model is row-wise (so that any chunking gives the same run) is tested
+separately (test_model_evaluate_is_rowwise).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import pytest
+
+from model.backends import (DaskEvaluator, InProcessEvaluator, RunTask, check_rowwise, chunk_slices,
+                            concatenate_chunks, evaluate_chunk, run_many, run_psoga_task)
+from model.evaluate import AscentProblem
+from model.psoga import PSOGA, EvalResult, PSOGAOptions
+
+distributed = pytest.importorskip("distributed")
+
+PROPELLANT = "lox-wax"
+
+
+def _history(res):
+    """History without the wall-clock fields (the only legitimately different entries)."""
+    return [{k: v for k, v in h.items() if "wall" not in k} for h in res.history]
+
+
+def _run(problem, evaluator, particles=20, iterations=3, seed=1):
+    opt = PSOGA(problem, PSOGAOptions(particles=particles), seed=seed, evaluator=evaluator)
+    return opt.run(iterations)
+
+
+def _same_run(a, b):
+    assert np.array_equal(a.best_x, b.best_x)  # bitwise
+    assert a.best_cost == b.best_cost
+    assert _history(a) == _history(b)
+    assert a.evaluations == b.evaluations
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    lc = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None, host="127.0.0.1")
+    client = distributed.Client(lc)
+    client.wait_for_workers(2)
+    pids = set(client.run(os.getpid).values())
+    yield lc, client
+    client.close()
+    lc.close()
+    for pid in pids:  # no worker process left behind
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return AscentProblem(PROPELLANT)
+
+
+# ------------------------------------------------------------------ helpers, no cluster
+class Rowwise:
+    """A row-wise synthetic problem with info of several dtypes."""
+
+    lower = np.zeros(3)
+    upper = np.ones(3)
+
+    def evaluate(self, x):
+        return EvalResult(x[:, 0] ** 2 + np.sin(x[:, 1]), {"k": x[:, 2] > 0.5, "i": np.arange(len(x))})
+
+
+def test_chunk_slices_cover_rows_in_order():
+    s = chunk_slices(10, 4)
+    assert [(a.start, a.stop) for a in s] == [(0, 4), (4, 8), (8, 10)]
+    assert chunk_slices(10, None) == [slice(0, 10)]
+    assert chunk_slices(3, 100) == [slice(0, 3)]
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="chunk_size"):
+            chunk_slices(10, bad)
+
+
+def test_inprocess_chunks_concatenate_in_order():
+    x = np.random.default_rng(0).random((23, 3))
+    whole = InProcessEvaluator(Rowwise())(x)
+    part = InProcessEvaluator(Rowwise(), chunk_size=5)(x)
+    assert np.array_equal(whole.cost, part.cost)
+    assert np.array_equal(whole.info["k"], part.info["k"])
+    # the info "i" is the row index within the chunk: concatenation keeps chunk order
+    assert part.info["i"].tolist() == [i % 5 for i in range(23)]
+    assert check_rowwise(Rowwise(), x, (1, 5)) == {1: ["i"], 5: ["i"]}
+
+
+def test_concatenate_rejects_mismatched_chunks():
+    with pytest.raises(ValueError, match="info keys"):
+        concatenate_chunks([(np.zeros(2), {"a": np.zeros(2)}), (np.zeros(2), {"b": np.zeros(2)})])
+    with pytest.raises(ValueError, match="parts"):
+        concatenate_chunks([])
+    with pytest.raises(ValueError, match="cost of shape"):
+        evaluate_chunk(type("P", (), {"evaluate": lambda self, x: np.zeros(len(x) + 1)})(), np.zeros((2, 3)))
+
+
+def test_dask_evaluator_bad_arguments():
+    with pytest.raises(ValueError, match="exactly one"):
+        DaskEvaluator(PROPELLANT)
+    with pytest.raises(ValueError, match="exactly one"):
+        DaskEvaluator(PROPELLANT, address="tcp://127.0.0.1:1", workers=2)
+    with pytest.raises(ValueError, match="chunk_size"):
+        DaskEvaluator(PROPELLANT, workers=1, chunk_size=0)
+    with pytest.raises(ValueError, match="retries"):
+        DaskEvaluator(PROPELLANT, workers=1, retries=-1)
+    with pytest.raises(ValueError, match="propellant"):
+        DaskEvaluator("lox-kerosene", workers=1)
+    with pytest.raises(ValueError, match="workers"):
+        DaskEvaluator(PROPELLANT, workers=0)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "model.evaluate is not yet row-wise bit for bit: model/kepler.py propagate() keeps "
+    "stepping already-converged rows until the whole batch converges, and "
+    "model/trajectory.py BurnProfile._coefficients uses a BLAS matmul (inv @ T) whose "
+    "rounding depends on the number of columns (N = 1, 3, ...). Until fixed, runs are "
+    "reproducible for a given chunk_size only. Remove this marker when it passes."))
+def test_model_evaluate_is_rowwise(problem):
+    rng = np.random.default_rng(5)
+    x = problem.lower + rng.random((96, problem.lower.size)) * (problem.upper - problem.lower)
+    assert check_rowwise(problem, x[:24], (1,)) == {1: []}  # N = 1 batches: BLAS takes another path
+    assert check_rowwise(problem, x, (3, 7, 40)) == {3: [], 7: [], 40: []}
+
+
+# ------------------------------------------------------------------ on the cluster
+class PidProblem:
+    """cost = the pid of the process that evaluated the row."""
+
+    lower = np.zeros(2)
+    upper = np.ones(2)
+
+    def evaluate(self, x):
+        return np.full(len(x), float(os.getpid()))
+
+
+def test_chunks_spread_over_both_workers(cluster):
+    _, client = cluster
+    with DaskEvaluator(PidProblem(), client=client, chunk_size=1) as ev:
+        assert ev.n_workers == 2
+        env = ev.check_workers()
+        assert all(e["assets_ok"] for e in env.values())
+        pids = set(ev(np.zeros((40, 2))).cost.astype(int).tolist())
+    assert len(pids) == 2 and os.getpid() not in pids
+    assert client.status == "running"  # a client we passed in is not closed
+
+
+def test_dask_two_workers_identical_to_inprocess(cluster, problem):
+    """Acceptance: same seed -> same best design and cost history (real AscentProblem)."""
+    _, client = cluster
+    ref = _run(problem, InProcessEvaluator(problem, chunk_size=6))
+    with DaskEvaluator(problem, client=client, chunk_size=6) as ev:
+        res = _run(problem, ev)
+        assert ev.batches == 4  # iteration 0 + 3 updates
+    _same_run(res, ref)
+    assert ref.best_cost < 1e6  # something flew: the comparison is not of constant costs
+
+
+class DieOnceProblem(AscentProblem):
+    """Kills the worker process evaluating it, once per marker file (os._exit, no cleanup)."""
+
+    def __init__(self, propellant, marker, parent_pid):
+        super().__init__(propellant)
+        self.marker, self.parent_pid = str(marker), parent_pid
+
+    def evaluate(self, x):
+        if os.getpid() != self.parent_pid:
+            try:
+                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)  # atomic: one death only
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, str(os.getpid()).encode())
+                os.close(fd)
+                os._exit(1)
+        return super().evaluate(x)
+
+
+def test_worker_death_mid_run_gives_identical_result(cluster, tmp_path):
+    """Acceptance: a worker dies during an evaluation; its chunk is re-run elsewhere."""
+    _, client = cluster
+    marker = tmp_path / "died"
+    prob = DieOnceProblem(PROPELLANT, marker, os.getpid())
+    before = set(client.run(os.getpid).values())
+    ref = _run(prob, InProcessEvaluator(prob, chunk_size=9), iterations=2)
+    assert not marker.exists()  # in this process it never dies
+    with DaskEvaluator(prob, client=client, chunk_size=9, retries=1, check_workers=False) as ev:
+        res = _run(prob, ev, iterations=2)
+    assert marker.exists()
+    dead_pid = int(marker.read_text())
+    assert dead_pid in before
+    _same_run(res, ref)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarted it; leave the fixture whole
+    assert dead_pid not in set(client.run(os.getpid).values())
+
+
+def test_run_many_matches_local_runs(cluster):
+    _, client = cluster
+    tasks = [RunTask(PROPELLANT, particles=12, seed=0, iterations=2),
+             RunTask(PROPELLANT, particles=20, seed=1, iterations=2),
+             RunTask(PROPELLANT, particles=12, seed=2, iterations=2, options={"inertia": 0.7})]
+    remote = run_many(tasks, client)
+    local = [run_psoga_task(t) for t in tasks]
+    for r, l, t in zip(remote, local, tasks):
+        assert (r["particles"], r["seed"]) == (t.particles, t.seed)  # in task order
+        assert r["best_x"] == l["best_x"] and r["best_cost"] == l["best_cost"]
+        assert _history(argparse.Namespace(history=r["history"])) == _history(argparse.Namespace(history=l["history"]))
+    assert remote[0]["best_x"] != remote[2]["best_x"]
+
+
+def _failing_runner(task):
+    raise RuntimeError(f"boom {task}")
+
+
+def test_run_many_reports_the_failing_task(cluster):
+    _, client = cluster
+    with pytest.raises(RuntimeError, match="boom") as e:
+        run_many([RunTask(PROPELLANT, 4, 0, 1)], client, runner=_failing_runner, retries=0)
+    assert any("N=4 seed=0" in n for n in e.value.__notes__)
+    with pytest.raises(ValueError, match="particles"):
+        RunTask(PROPELLANT, 0, 0, 1)
+
+
+def test_evaluation_error_propagates_with_chunk_note(cluster):
+    _, client = cluster
+
+    class Bad:
+        lower, upper = np.zeros(2), np.ones(2)
+
+        def evaluate(self, x):
+            raise ArithmeticError("bad chunk")
+
+    with DaskEvaluator(Bad(), client=client, chunk_size=3, retries=0, check_workers=False) as ev:
+        with pytest.raises(ArithmeticError, match="bad chunk") as e:
+            ev(np.zeros((7, 2)))
+    assert any("rows 0:3" in n for n in e.value.__notes__)
+
+
+# ------------------------------------------------------------------ CLI options
+def _parse(argv):
+    from explorer.backend_cli import add_backend_arguments
+
+    p = argparse.ArgumentParser()
+    add_backend_arguments(p)
+    return p.parse_args(argv)
+
+
+def test_cli_in_process_and_errors(problem):
+    from explorer.backend_cli import evaluator_from_args
+
+    assert evaluator_from_args(_parse([]), problem) is None
+    ev = evaluator_from_args(_parse(["--chunk-size", "50"]), problem)
+    assert isinstance(ev, InProcessEvaluator) and ev.chunk_size == 50
+    with pytest.raises(SystemExit):  # argparse: not allowed together
+        _parse(["--dask", "tcp://127.0.0.1:8786", "--workers", "2"])
+    for argv, name in ((["--workers", "0"], "--workers"), (["--chunk-size", "0"], "--chunk-size"),
+                       (["--dask", "nonsense"], "--dask"), (["--retries", "-1"], "--retries")):
+        with pytest.raises(ValueError, match=name):
+            evaluator_from_args(_parse(argv), problem)
+
+
+def test_cli_dask_address_connects_and_close_keeps_cluster(cluster, problem):
+    from explorer.backend_cli import evaluator_from_args
+
+    lc, client = cluster
+    ev = evaluator_from_args(_parse(["--dask", lc.scheduler_address, "--chunk-size", "4"]), problem)
+    try:
+        assert isinstance(ev, DaskEvaluator) and ev.chunk_size == 4 and ev.n_workers == 2
+        x = np.tile((problem.lower + problem.upper) / 2, (6, 1))
+        assert np.array_equal(ev(x).cost, InProcessEvaluator(problem, chunk_size=4)(x).cost)
+    finally:
+        ev.close()
+    assert ev.client is None and client.status == "running"
+
+
+def test_cli_workers_starts_and_stops_local_cluster(problem):
+    from explorer.backend_cli import evaluator_from_args
+
+    ev = evaluator_from_args(_parse(["--workers", "1"]), problem)
+    try:
+        pids = list(ev.client.run(os.getpid).values())
+        assert len(pids) == 1
+        cluster = ev._cluster
+    finally:
+        ev.close()
+    assert cluster.status.name == "closed"
+    with pytest.raises(ProcessLookupError):
+        os.kill(pids[0], 0)
