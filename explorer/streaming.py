@@ -7,8 +7,8 @@
 
 * ``convergence/*`` scalars: best cost, best lambda (payload ratio), mean and median cost
   of the batch, feasible share of the batch, evaluations, and the best design's terminal
-  errors relative to the mission tolerances (``dh/tol_h``, ``dv/tol_v``,
-  ``dtheta/tol_theta``; <= 1 means inside);
+  errors relative to the mission tolerances as ``log10(dh/tol_h)``, ``log10(dv/tol_v)``,
+  ``log10(dtheta/tol_theta)`` (<= 0 means inside; the errors span decades);
 * ``particles/pso`` and ``particles/ga``: both populations in a 3-D projection of three
   design variables scaled to [0, 1] (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost)
   (PSO: viridis, larger points; GA: magma, smaller points) and ``particles/best``;
@@ -89,7 +89,7 @@ _PHASE_COLORS = np.array([[255, 90, 60], [255, 170, 40], [80, 200, 255], [170, 1
 # motor history panels: (entity, label, unit, scale from SI, BurnHistory fields)
 _MOTOR_PANELS = (
     ("thrust", "thrust", "kN", 1e-3, ("thrust",)),
-    ("mass_flow", "mass flow (ox, fuel)", "kg/s", 1.0, ("mdot_ox", "mdot_fu")),
+    ("mass_flow", "mdot ox (orange), fuel (blue)", "kg/s", 1.0, ("mdot_ox", "mdot_fu")),
     ("of", "O/F", "-", 1.0, ("of",)),
     ("p_c", "chamber pressure", "bar", 1e-5, ("p_c",)),
 )
@@ -237,10 +237,10 @@ def default_blueprint(cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES) -> rrb.Blu
                 row_shares=[3, 2],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="convergence/cost", name="cost (best, median)"),
+                rrb.TimeSeriesView(origin="convergence/cost", contents="$origin/best", name="best cost"),
                 rrb.TimeSeriesView(origin="convergence/lambda", name="best lambda = m_u / m_0"),
                 rrb.TimeSeriesView(origin="convergence/feasible_share", name="feasible share of the batch"),
-                rrb.TimeSeriesView(origin="convergence/errors", name="terminal errors / tolerance"),
+                rrb.TimeSeriesView(origin="convergence/errors", name="log10(terminal error / tolerance)"),
             ),
             rrb.Vertical(
                 rrb.TextDocumentView(origin="best/design", name="best design"),
@@ -381,15 +381,15 @@ class RerunStreamer:
             "convergence/cost/median": ("median cost of the batch", [120, 160, 255]),
             "convergence/lambda/best": ("best lambda", [80, 220, 120]),
             "convergence/feasible_share/batch": ("feasible share", [220, 200, 60]),
-            "convergence/errors/dh": ("dh / tol_h", [255, 90, 90]),
-            "convergence/errors/dv": ("dv / tol_v", [90, 200, 255]),
-            "convergence/errors/dtheta": ("dtheta / tol_theta", [200, 120, 255]),
+            "convergence/errors/dh": ("log10(dh / tol_h)", [255, 90, 90]),
+            "convergence/errors/dv": ("log10(dv / tol_v)", [90, 200, 255]),
+            "convergence/errors/dtheta": ("log10(dtheta / tol_theta)", [200, 120, 255]),
         }
         for path, (name, color) in styles.items():
             rec.log(path, rr.SeriesLines(names=name, colors=[color], widths=[2.0]), static=True)
         for path in ("convergence/mean_cost", "convergence/evaluations"):
             rec.log(path, rr.SeriesLines(names=path.split("/")[-1]), static=True)
-        rec.log("convergence/errors/tolerance", rr.SeriesLines(names="tolerance (1)", colors=[[160, 160, 160]]),
+        rec.log("convergence/errors/tolerance", rr.SeriesLines(names="tolerance (0)", colors=[[160, 160, 160]]),
                 static=True)
 
     # ---------------------------------------------------------------- per iteration
@@ -433,8 +433,9 @@ class RerunStreamer:
         for key, tol in (("dh", m.tol_h), ("dv", m.tol_v), ("dtheta", m.tol_theta)):
             v = bi.get(key)
             if v is not None and math.isfinite(float(v)):
-                rec.log(f"convergence/errors/{key}", rr.Scalars(float(v) / tol))
-        rec.log("convergence/errors/tolerance", rr.Scalars(1.0))
+                # log10 of error / tolerance: the errors span decades (dh ~ km, dv ~ m/s); <= 0 is inside
+                rec.log(f"convergence/errors/{key}", rr.Scalars(math.log10(max(float(v) / tol, 1e-6))))
+        rec.log("convergence/errors/tolerance", rr.Scalars(0.0))
 
     def _cost_colors(self, cost: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
         c = np.log10(np.maximum(cost, 1e-12))
@@ -520,12 +521,11 @@ class RerunStreamer:
             sep = np.array([[tb, y0], [tb, y0 - _PANEL_H]])
             rec.log(f"motor/{ent}/frame", rr.LineStrips2D([frame * [1, -1], sep * [1, -1]],
                                                            colors=[[160, 160, 160], [90, 90, 90]], radii=[0.25]))
-            names = " (orange), ".join(fields_) + (" (blue)" if len(fields_) > 1 else "")
-            rec.log(f"motor/{ent}/labels", rr.Points2D(
-                [[0, -(y0 + 4)], [0, -(y0 - _PANEL_H - 6)], [_PANEL_W, -(y0 - _PANEL_H - 6)]],
-                radii=[0.01], colors=[[230, 230, 230]],
-                labels=[f"{label} [{unit}], max {vmax:.4g}" + (f": {names}" if len(fields_) > 1 else ""),
-                        "0 s", f"{t_end:.0f} s burning time (burn 2 after the grey line)"]))
+            pos, labels = [[_PANEL_W / 2, -(y0 + 5)]], [f"{label} [{unit}] 0 - {vmax:.3g}"]
+            if k == len(_MOTOR_PANELS) - 1:  # time axis under the last panel only
+                pos.append([_PANEL_W / 2, -(y0 - _PANEL_H - 6)])
+                labels.append(f"burning time 0 - {t_end:.0f} s (burn 2 right of the grey line)")
+            rec.log(f"motor/{ent}/labels", rr.Points2D(pos, radii=[0.01], colors=[[230, 230, 230]], labels=labels))
 
     # ---------------------------------------------------------------- end
     def log_status(self, status: str, message: str = "") -> None:

@@ -1,0 +1,142 @@
+"""Real-browser tests (headless Debian Chromium through Playwright) of issue 6:
+
+* the rerun web viewer (bundled in the rerun-sdk wheel, served on 127.0.0.1 by
+  ``lunar-ascent replay``'s server) opens a recorded session; screenshot in
+  test-artifacts/rerun_replay.png;
+* the explorer's "Optimise" panel starts an optimisation from the page and its progress
+  readout moves; screenshot in test-artifacts/explorer_optimise.png.
+
+Never ``playwright install``: the system Chromium is used.
+"""
+from __future__ import annotations
+
+import os
+import re
+import time
+from pathlib import Path
+
+os.environ.setdefault("CI", "1")  # rerun analytics off (re_analytics skips CI)
+os.environ["TELEMETRY_ENABLED"] = "false"
+
+import numpy as np
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", "--no-first-run"]
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+
+pytestmark = [pytest.mark.browser,
+              pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="needs Debian chromium at /usr/bin/chromium")]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, headless=True)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    from explorer.sessions import run_session
+    from model.study import default_options
+
+    folder = tmp_path_factory.mktemp("sessions")
+    d, rec = run_session("lox-wax", iterations=4, seed=1, options=default_options(60), sessions_dir=folder)
+    return folder, rec
+
+
+def _png_variety(png: bytes) -> int:
+    """Distinct colours in a screenshot (a blank or error page has very few)."""
+    import io
+
+    from matplotlib import image
+
+    a = image.imread(io.BytesIO(png), format="png")
+    q = (a[..., :3] * 32).astype(np.uint8).reshape(-1, 3)
+    return len(np.unique(q, axis=0))
+
+
+def test_rerun_web_viewer_opens_recorded_session(browser, recorded):
+    from explorer.sessions import resolve_recording
+    from explorer.streaming import LiveViewer
+
+    folder, rec = recorded
+    path = resolve_recording(rec.rrd_path, folder)
+    ARTIFACTS.mkdir(exist_ok=True)
+    with LiveViewer("web", paths=[path]) as v:
+        page = browser.new_page(viewport={"width": 1600, "height": 900})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(v.url, wait_until="load", timeout=60_000)
+        page.wait_for_selector("canvas", state="attached", timeout=60_000)
+        # the viewer streams the recording over gRPC-web, then lays it out (wasm, SwiftShader): give it time,
+        # and wait until the picture stops being a plain loading screen
+        variety, shot = 0, b""
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:
+            page.wait_for_timeout(2000)
+            try:
+                shot = page.screenshot(timeout=60_000)
+            except Exception:  # a busy software rasteriser may miss a frame: try again
+                continue
+            variety = _png_variety(shot)
+            if variety > 200:
+                page.wait_for_timeout(3000)  # let the layout settle
+                shot = page.screenshot(timeout=60_000)
+                break
+        (ARTIFACTS / "rerun_replay.png").write_bytes(shot)
+        title = page.title()
+        page.close()
+    assert v.proc.poll() is not None  # the server is stopped
+    assert "rerun" in title.lower()
+    assert variety > 200, f"the viewer page stayed (nearly) blank: {variety} colours"
+    assert not [e for e in errors if "panic" in e.lower()], errors
+
+
+def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
+    from explorer.app import ExplorerApp
+    from explorer.optimise_panel import install_optimise_panel
+
+    app = ExplorerApp(port=0, sessions_dirs=[tmp_path], debounce_s=0.0)
+    panels = []
+    app.add_optimise_hook(lambda s: panels.append(
+        __import__("explorer.optimise_panel", fromlist=["optimise_hook"]).optimise_hook(
+            s, sessions_dir=tmp_path, default_particles=200, default_iterations=6, live_viewer=True)))
+    ARTIFACTS.mkdir(exist_ok=True)
+    try:
+        page = browser.new_page(viewport={"width": 1600, "height": 1000})
+        page.goto(app.url, timeout=60_000)
+        page.get_by_text("Connected").first.wait_for(timeout=60_000) if page.get_by_text("Connected").count() else None
+        page.get_by_role("tab", name="Optimise").first.click(timeout=60_000) if page.get_by_role(
+            "tab", name="Optimise").count() else page.get_by_text("Optimise", exact=True).first.click(timeout=60_000)
+        start = page.get_by_role("button", name="Start")
+        start.wait_for(timeout=60_000)
+        start.click()
+        # the readout reads "iteration k/6, best lambda ..." and k grows while the run goes on
+        seen = set()
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end:
+            txt = page.inner_text("body")
+            m = re.search(r"iteration (\d+)/6", txt)
+            if m:
+                seen.add(int(m.group(1)))
+            if re.search(r"finished after 6 iterations", txt):
+                break
+            page.wait_for_timeout(100)
+        page.screenshot(path=str(ARTIFACTS / "explorer_optimise.png"), timeout=60_000)
+        body = page.inner_text("body")
+        page.close()
+    finally:
+        for p in panels:
+            p.close()
+        app.stop()
+    assert len(seen) >= 2, f"progress readout did not move: saw {sorted(seen)}"
+    assert "finished after 6 iterations" in body
+    assert "open the live rerun viewer" in body
+    assert panels and panels[0].result["status"] == "finished"
+    assert all(p.live is None or not p.live.running for p in panels)
