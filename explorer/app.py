@@ -785,6 +785,11 @@ class ExplorerSession:
 
     def _draw_rocket(self, vd: ViewData):
         from explorer.mesh import dimension_labels, dimension_lines
+        # trajectory variables leave the motor alone: skip re-sending identical meshes
+        key = (vd.geometry, vd.mesh_error, self.w_cutaway.value, self.w_transparent.value, self.w_labels.value)
+        if key == getattr(self, "_rocket_key", None) and vd.geometry is not None:
+            return
+        self._rocket_key = key
         keep = set()
         for name, mesh in vd.meshes.items():
             path = f"/rocket/{name}"
