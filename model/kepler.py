@@ -109,6 +109,9 @@ def propagate(r, v, dt, mu: float, max_iter: int = 60, tol: float = 1e-14) -> tu
         # straight-line estimate otherwise (Vallado 2013, Alg. 8 uses the same idea).
         chi = np.where(alpha > 1e-3 / r0, target * alpha, target / r0)
         nl = 5.0
+        # Rows stop moving once converged, so a row's result never depends on the other
+        # rows of the batch (chunked and whole-batch evaluation agree bit for bit).
+        active = np.ones(chi.shape, dtype=bool)
         for _ in range(max_iter):
             z = alpha * chi * chi
             C, S = stumpff(z)
@@ -117,10 +120,11 @@ def propagate(r, v, dt, mu: float, max_iter: int = 60, tol: float = 1e-14) -> tu
             ddF = sigma0 * (1.0 - z * C) + beta * chi * (1.0 - z * S)
             disc = np.sqrt(np.abs((nl - 1.0) ** 2 * dF * dF - nl * (nl - 1.0) * F * ddF))
             denom = dF + np.copysign(disc, dF)
-            step = np.where(denom != 0.0, nl * F / denom, 0.0)
+            step = np.where(active & (denom != 0.0), nl * F / denom, 0.0)
             chi = chi - step
             done = (np.abs(step) <= tol * (np.abs(chi) + 1.0)) | ~np.isfinite(step)
-            if done.all():
+            active &= ~done
+            if not active.any():
                 break
         z = alpha * chi * chi
         C, S = stumpff(z)

@@ -125,8 +125,8 @@ class BurnProfile:
             c[1, 1:K - 1] = -fm / 3.0 - 0.5 * f0 + f1 - f2 / 6.0
             c[2, 1:K - 1] = 0.5 * (fm + f1) - f0
             c[3, 1:K - 1] = (f2 - fm) / 6.0 + 0.5 * (f0 - f1)
-            c[:, 0] = inv[0] @ T[0:4]  # first interval: stencil 0..3, node 0 at q = 0
-            c[:, K - 1] = inv[2] @ T[K - 3:K + 1]  # last: stencil K-3..K, node K-1 at q = 0
+            c[:, 0] = _stencil(inv[0], T[0:4])  # first interval: stencil 0..3, node 0 at q = 0
+            c[:, K - 1] = _stencil(inv[2], T[K - 3:K + 1])  # last: stencil K-3..K, node K-1 at q = 0
             out.extend(c[k].reshape(K * N) for k in range(4))
         self._coef = tuple(out)
         return self._coef
@@ -154,6 +154,13 @@ class BurnProfile:
         """Thrust and mass flow at times ``s`` (N, M) since ignition, (N, M) each."""
         F, md = self.sample_t(np.asarray(s, dtype=float).T)
         return F.T, md.T
+
+
+def _stencil(A: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """A (4, 4) @ T (4, N) as explicit multiply-adds: unlike a BLAS matmul, whose
+    blocking (and so rounding) depends on N, each column's result depends on that
+    column alone."""
+    return np.stack([((A[m, 0] * T[0] + A[m, 1] * T[1]) + A[m, 2] * T[2]) + A[m, 3] * T[3] for m in range(4)])
 
 
 @dataclass(frozen=True)

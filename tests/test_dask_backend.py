@@ -116,12 +116,6 @@ def test_dask_evaluator_bad_arguments():
         DaskEvaluator(PROPELLANT, workers=0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "model.evaluate is not yet row-wise bit for bit: model/kepler.py propagate() keeps "
-    "stepping already-converged rows until the whole batch converges, and "
-    "model/trajectory.py BurnProfile._coefficients uses a BLAS matmul (inv @ T) whose "
-    "rounding depends on the number of columns (N = 1, 3, ...). Until fixed, runs are "
-    "reproducible for a given chunk_size only. Remove this marker when it passes."))
 def test_model_evaluate_is_rowwise(problem):
     rng = np.random.default_rng(5)
     x = problem.lower + rng.random((96, problem.lower.size)) * (problem.upper - problem.lower)
