@@ -88,24 +88,31 @@ def default_design(propellant: str) -> tuple[Design, str]:
 
 
 def saved_session_designs(root: Path | str = "sessions", limit: int = 20) -> dict[str, Design]:
-    """Best designs of saved optimisation sessions: every ``<root>/<session>/best.json`` or
-    ``result.json`` (what ``lunar-ascent optimize`` writes) that :meth:`model.design.Design.load`
-    reads (a design, or an object with a ``"design"`` key). Unreadable files are skipped; the
-    ``limit`` most recent folders are kept. Keys: ``"session <folder name>"``."""
-    out: dict[str, Design] = {}
+    """Best designs of saved optimisation sessions under ``root``: ``<root>/<name>.json``
+    (what the optimiser's session recorder writes, issue 6) and ``<root>/<run>/result.json``
+    or ``best.json`` (what ``lunar-ascent optimize`` writes), whenever
+    :meth:`model.design.Design.load` reads them (a design, or an object with a ``"design"``
+    key). Unreadable files and sessions without a design yet are skipped; the ``limit`` most
+    recent are kept. Keys: ``"session <name>"``."""
     root = Path(root)
     if not root.is_dir():
-        return out
-    subs = sorted((p for p in root.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime)[-limit:]
-    for sub in sorted(subs):
-        for fname in ("best.json", "result.json"):
-            f = sub / fname
-            if f.is_file():
-                try:
-                    out[f"session {sub.name}"] = Design.load(f)
+        return {}
+    files = []
+    for p in root.iterdir():
+        if p.is_file() and p.suffix == ".json":
+            files.append((p.stem, p))
+        elif p.is_dir():
+            for fname in ("best.json", "result.json"):
+                if (p / fname).is_file():
+                    files.append((p.name, p / fname))
                     break
-                except (ValueError, OSError):
-                    continue
+    files.sort(key=lambda nf: nf[1].stat().st_mtime)
+    out: dict[str, Design] = {}
+    for name, f in files[-limit:]:
+        try:
+            out[f"session {name}"] = Design.load(f)
+        except (ValueError, OSError, TypeError):
+            continue
     return out
 
 

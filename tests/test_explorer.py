@@ -260,7 +260,10 @@ def test_saved_session_designs(tmp_path):
     (tmp_path / "run1" / "best.json").write_text(json.dumps({"design": d.to_dict(), "cost": 1.0}))
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "best.json").write_text("{not json")
-    assert X.saved_session_designs(tmp_path) == {"session run1": d}
+    e = d.replace(t_co=2000.0)
+    (tmp_path / "20251213_lox-wax_s1.json").write_text(json.dumps({"status": "running", "design": e.to_dict()}))
+    (tmp_path / "20251213_lox-wax_s2.json").write_text(json.dumps({"status": "running", "design": None}))
+    assert X.saved_session_designs(tmp_path) == {"session run1": d, "session 20251213_lox-wax_s1": e}
     assert X.saved_session_designs(tmp_path / "missing") == {}
 
 
