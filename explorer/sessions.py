@@ -9,8 +9,8 @@ Every streamed run writes, in the sessions folder (default ``<repo>/sessions``,
 
 Rules: a session name is reserved by creating its JSON exclusively (``O_EXCL``); a taken
 name gets a suffix ``-1``, ``-2``... so nothing is ever overwritten. The JSON is rewritten
-atomically (temporary file + ``os.replace``) at the start (status ``running``), every
-``json_every`` iterations (default every one) and at the end (``finished`` | ``stopped`` | ``failed``). The
+atomically (temporary file + ``os.replace``) at the start (status ``running``), after an
+iteration when ``json_interval_s`` (2 s) have passed since the last write, and at the end (``finished`` | ``stopped`` | ``failed``). The
 recording is flushed after every iteration: a Stop closes it properly (rerun footer
 written); a hard crash leaves a footer-less file that rerun still reads (``stream()``,
 the viewer) and :func:`repair_recording` can rewrite with a footer; its JSON stays
@@ -132,7 +132,7 @@ class SessionRecorder:
 
     def __init__(self, propellant: str, seed: int, settings: dict | None = None, sessions_dir=None,
                  live=None, own_live: bool = False, recording_id: str | None = None,
-                 resumed_from: str | None = None, on_best: Callable | None = None, json_every: int = 1,
+                 resumed_from: str | None = None, on_best: Callable | None = None, json_interval_s: float = 2.0,
                  iterations_target: int | None = None, **streamer_kw):
         if propellant not in PROPELLANTS:
             raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
@@ -143,7 +143,8 @@ class SessionRecorder:
         self.propellant, self.seed = propellant, int(seed)
         self.settings = dict(settings or {})
         self.live, self.own_live = live, own_live
-        self.json_every = max(1, int(json_every))
+        self.json_interval_s = float(json_interval_s)
+        self._json_t = -math.inf
         self.iterations_target = iterations_target if iterations_target is not None else self.settings.get("iterations")
         self.created = time.time()
         self.status = "running"
@@ -213,8 +214,10 @@ class SessionRecorder:
                                   best_cost=_finite(float(st.best_cost)),
                                   best_lambda=_finite(float(bi["lambda"])) if "lambda" in bi else None,
                                   feasible_share=_finite(st.feasible_share), wall_s=round(float(st.wall_s), 4)))
-        if self.streamer.iterations_logged % self.json_every == 0:
+        now = time.monotonic()
+        if now - self._json_t >= self.json_interval_s:  # an fsync'd rewrite costs ~10 ms: not every iteration
             self._write_json()
+            self._json_t = now
         return None
 
     # end

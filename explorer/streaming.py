@@ -99,11 +99,22 @@ _PANEL_W, _PANEL_H, _PANEL_GAP = 100.0, 40.0, 22.0  # 2-D panel size in view uni
 # --------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------
-def _colormap(u: np.ndarray, name: str) -> np.ndarray:
-    """RGBA uint8 colours of u in [0, 1] (matplotlib colormap, imported lazily)."""
-    from matplotlib import colormaps
+# 9-point samples of matplotlib's viridis and magma (RGB 0-255): interpolated here so that
+# streaming does not import matplotlib (0.5 s) in the optimiser's thread
+_CMAPS = {
+    "viridis": np.array([[68, 1, 84], [71, 45, 123], [59, 82, 139], [44, 114, 142], [33, 145, 140],
+                         [40, 174, 128], [94, 201, 98], [173, 220, 48], [253, 231, 37]], float),
+    "magma": np.array([[0, 0, 4], [29, 17, 71], [81, 18, 124], [131, 38, 129], [183, 55, 121],
+                       [231, 82, 99], [252, 137, 97], [254, 196, 136], [252, 253, 191]], float),
+}
 
-    return (colormaps[name](np.clip(u, 0.0, 1.0)) * 255).astype(np.uint8)
+
+def _colormap(u: np.ndarray, name: str) -> np.ndarray:
+    """RGB uint8 colours of u in [0, 1] (piecewise-linear viridis / magma)."""
+    lut = _CMAPS[name]
+    g = np.linspace(0.0, 1.0, len(lut))
+    u = np.clip(np.asarray(u, float), 0.0, 1.0)
+    return np.stack([np.interp(u, g, lut[:, c]) for c in range(3)], axis=-1).astype(np.uint8)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -293,6 +304,11 @@ class RerunStreamer:
     on_best : optional ``f(design, evaluation, state)`` called after an improvement (the
         explorer shows the new best rocket with it). Exceptions in it are not swallowed.
     flush_every : flush the stream every k iterations (1 = a cut stream loses nothing).
+    overhead_budget : share of the optimiser's wall time the *optional* parts may use (the
+        particle clouds and the best design's re-evaluation, arc, motor and markdown); when
+        over budget they are deferred (the newest improvement is logged as soon as the
+        budget allows, and at :meth:`close`). The scalars are always logged. None = no limit.
+        The first improvement is always shown at once.
 
     Call :meth:`close` at the end (it finalises the file, writing rerun's footer); the
     object is also a context manager. Must be called from the thread that runs the
@@ -302,7 +318,8 @@ class RerunStreamer:
     def __init__(self, propellant: str, path: str | os.PathLike | None = None, grpc_url: str | None = None,
                  recording_id: str | None = None, cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES,
                  cloud_max_points: int = 5000, mission: Mission = DEFAULT_MISSION, on_best=None,
-                 flush_every: int = 1, recording_name: str | None = None, app_id: str = APP_ID):
+                 flush_every: int = 1, recording_name: str | None = None, app_id: str = APP_ID,
+                 overhead_budget: float | None = 0.05):
         from model.propellants import get_propellant
 
         get_propellant(propellant)  # ValueError names a bad propellant
@@ -316,6 +333,11 @@ class RerunStreamer:
             raise ValueError(f"cloud_max_points = {cloud_max_points!r} is not allowed; need an integer >= 1")
         if isinstance(flush_every, bool) or not isinstance(flush_every, int) or flush_every < 1:
             raise ValueError(f"flush_every = {flush_every!r} is not allowed; need an integer >= 1")
+        if overhead_budget is not None and not (0.0 < float(overhead_budget) and math.isfinite(overhead_budget)):
+            raise ValueError(f"overhead_budget = {overhead_budget!r} is not allowed; need None or a number > 0")
+        self.overhead_budget = overhead_budget
+        self._pending_state = None  # newest improved state not logged yet (over budget)
+        self.deferred = 0  # improvements or clouds skipped for the budget
         if path is None and grpc_url is None:
             raise ValueError("RerunStreamer needs a path (.rrd file) or a grpc_url (live viewer), or both")
         self.propellant, self.mission = propellant, mission
@@ -403,9 +425,16 @@ class RerunStreamer:
             rec.set_time("iteration", sequence=int(st.iteration))
             rec.set_time("wall_time", timestamp=time.time())
             self._log_scalars(st)
-            self._log_cloud(st)
-            if st.best_cost < self.best_cost:
-                self._log_best(st)
+            improved = st.best_cost < self.best_cost
+            if improved:
+                self._pending_state = st
+            if self._within_budget(st) or self.iterations_logged == 0:
+                self._log_cloud(st)
+            else:
+                self.deferred += 1
+            if self._pending_state is not None and (self.best_iteration is None or self._within_budget(st)):
+                self._log_best(self._pending_state)
+                self._pending_state = None
             self.iterations_logged += 1
             self.last_iteration = int(st.iteration)
             if self.iterations_logged % self.flush_every == 0:
@@ -418,6 +447,12 @@ class RerunStreamer:
         return None
 
     _pending_best = None
+
+    def _within_budget(self, st) -> bool:
+        if self.overhead_budget is None:
+            return True
+        # time spent so far, plus this call's time until now, against the optimiser's time
+        return self.log_wall_s <= self.overhead_budget * float(st.wall_s)
 
     def _log_scalars(self, st) -> None:
         rec, m, bi = self.rec, self.mission, st.best_info
@@ -440,7 +475,7 @@ class RerunStreamer:
     def _cost_colors(self, cost: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
         c = np.log10(np.maximum(cost, 1e-12))
         u = (c - lo) / max(hi - lo, 1e-9)
-        return _colormap(1.0 - u, cmap)  # bright = low cost
+        return _colormap(0.2 + 0.8 * (1.0 - u), cmap)  # bright = low cost; skip the darkest fifth
 
     def _log_cloud(self, st) -> None:
         cols = self._cloud_cols
@@ -461,7 +496,7 @@ class RerunStreamer:
     def _log_best(self, st) -> None:
         rec = self.rec
         self.best_cost = float(st.best_cost)
-        self.best_iteration = int(st.iteration)
+        self.best_iteration = int(st.iteration)  # iteration that found it (may be logged later)
         x = np.asarray(st.best_x, float)
         ev = evaluate(x[None, :], self.propellant, self.mission, record=True)
         design = Design.from_array(x, self.propellant)
@@ -539,15 +574,24 @@ class RerunStreamer:
                                            level="INFO" if status in ("finished", "stopped") else "ERROR"))
 
     def close(self) -> None:
-        """Flush and disconnect (writes the .rrd footer). Idempotent."""
+        """Log a deferred improvement (and pass it to ``on_best``), flush and disconnect
+        (writes the .rrd footer). Idempotent."""
         with self._lock:
             if self.closed:
                 return
             self.closed = True
+            last = self._pending_state
             try:
+                if last is not None:  # an improvement deferred for the budget
+                    self._log_best(last)
+                    self._pending_state = None
                 self.rec.flush(timeout_sec=30.0)
             finally:
                 self.rec.disconnect()
+        if last is not None and self._pending_best is not None and self.on_best is not None:
+            design, ev = self._pending_best
+            self._pending_best = None
+            self.on_best(design, ev, last)
 
     def __enter__(self) -> "RerunStreamer":
         return self

@@ -78,7 +78,8 @@ def rrd_verify(path: Path) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     folder = tmp_path_factory.mktemp("sessions")
-    d, rec = S.run_session(PROP, iterations=3, seed=5, options=default_options(N), sessions_dir=folder)
+    d, rec = S.run_session(PROP, iterations=3, seed=5, options=default_options(N), sessions_dir=folder,
+                           overhead_budget=None)  # log everything (the budget is tested on its own)
     return folder, d, rec
 
 
@@ -191,6 +192,22 @@ def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     # the interrupted session resumes from its checkpoint (iteration 1 or 2 was saved)
     d2, rec2 = S.resume_session(row["name"], iterations=3, sessions_dir=tmp_path)
     assert d2["status"] == "finished" and d2["iterations_done"] == 3
+
+
+def test_overhead_budget_defers_but_never_loses_the_best(tmp_path):
+    d, rec = S.run_session(PROP, iterations=6, seed=5, options=default_options(N), sessions_dir=tmp_path,
+                           overhead_budget=1e-6)
+    s = rec.streamer
+    ents = read_rrd(rec.rrd_path)
+    assert ents["/convergence/cost/best"]["iterations"] == list(range(7))  # scalars: always
+    assert ents["/particles/pso"]["iterations"] == [0]  # optional parts: only the first, then over budget
+    assert s.deferred == 6
+    # the newest improvement is logged at close: the last markdown shows the final best design
+    last = max((b for b in ents["/best/design"]["batches"] if "iteration" in b.schema.names),
+               key=lambda b: max(b.column("iteration").to_pylist()))
+    text = last.column("TextDocument:text").to_pylist()[-1][0]
+    assert f"lambda = {d['best_lambda']:.4f}" in text
+    assert s.best_cost == pytest.approx(d["best_cost"], rel=1e-12)
 
 
 def test_sessions_are_never_overwritten(tmp_path):
