@@ -18,6 +18,8 @@ from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 
+from explorer.backend_cli import add_backend_arguments, evaluator_from_args
+from model.evaluate import AscentProblem
 from model.propellants import PROPELLANTS
 from model.psoga import PSOGAOptions
 from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, sensitivity,
@@ -92,6 +94,7 @@ def add_parser(sub) -> None:
     p.add_argument("--resume", metavar="CHECKPOINT", default=None,
                    help="continue from a checkpoint up to --iterations in total (seed, particles and "
                         "options come from the checkpoint)")
+    add_backend_arguments(p)  # --dask ADDRESS / --workers N / --chunk-size (docs/cluster.md)
     p.set_defaults(run=run)
 
     s = sub.add_parser("sensitivity", help="PSOGA population-size study (Fig. 8): cost-vs-iteration curves",
@@ -221,7 +224,10 @@ def build_run_hooks(args) -> tuple[list, object | None]:
     The place where other options plug in (``--rerun/--spawn``: a streaming callback,
     ``--dask/--workers``: a parallel evaluator). Returns ``(callbacks, evaluator)``; the
     defaults are no callbacks and the problem's own batch evaluator."""
-    return [], None
+    # None without --dask/--workers/--chunk-size; a Dask cluster it starts is stopped
+    # when the evaluator is closed or, at the latest, when the process exits
+    evaluator = evaluator_from_args(args, AscentProblem(args.propellant))
+    return [], evaluator
 
 
 def _resolve_out(args, propellant: str, seed: int, name: str, suffix: str) -> Path:

@@ -28,6 +28,7 @@ only inside :class:`DaskEvaluator` and :func:`run_many`, so ``model`` works with
 from __future__ import annotations
 
 import json
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -210,6 +211,13 @@ def _local_version() -> str | None:
         return None
 
 
+def _shutdown(client, cluster) -> None:
+    if client is not None:
+        client.close()
+    if cluster is not None:
+        cluster.close()
+
+
 def _warm(problem) -> int:
     """Run on each worker: one evaluation, so the first iteration is not charged with
     imports and table loading (about 3 s per process for the CEA tables)."""
@@ -291,6 +299,9 @@ class DaskEvaluator:
             self._cluster = distributed.LocalCluster(n_workers=int(workers), processes=True, threads_per_worker=1,
                                                      dashboard_address=None, host="127.0.0.1")
             self.client = distributed.Client(self._cluster)
+        # what this object opened is closed at the latest when it is garbage-collected or
+        # the interpreter exits, so a caller that forgets close() leaves no process behind
+        self._finalizer = weakref.finalize(self, _shutdown, self.client if self._own_client else None, self._cluster)
         try:
             if check_workers:
                 self.check_workers()
@@ -354,11 +365,9 @@ class DaskEvaluator:
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
         """Close the client if this object opened it, and the LocalCluster it started."""
-        client, cluster = getattr(self, "client", None), getattr(self, "_cluster", None)
-        if client is not None and self._own_client:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        fin = getattr(self, "_finalizer", None)
+        if fin is not None:
+            fin()  # runs _shutdown once; later calls and the GC do nothing
         self._cluster = None
         if self._own_client:
             self.client = None
@@ -450,6 +459,18 @@ def run_psoga_task(task: RunTask) -> dict:
     return out
 
 
+def run_study_task(task: RunTask) -> dict:
+    """Runner of :func:`run_many` for the CLI's studies: one
+    :func:`model.study.run_optimization` (the ``result.json`` object of that run, the
+    same as ``lunar-ascent optimize`` writes), evaluated in-process on the worker."""
+    from .psoga import PSOGAOptions
+    from .study import run_optimization
+
+    options = PSOGAOptions.from_dict({**PSOGAOptions(particles=int(task.particles)).to_dict(), **dict(task.options),
+                                      "particles": int(task.particles)})
+    return run_optimization(task.propellant, iterations=int(task.iterations), seed=int(task.seed), options=options)
+
+
 def run_many(tasks: Iterable, client, runner: Callable[[Any], Any] = run_psoga_task,
              retries: int = DEFAULT_RETRIES) -> list:
     """Run independent optimisations as one Dask task each; results in task order.
@@ -463,7 +484,8 @@ def run_many(tasks: Iterable, client, runner: Callable[[Any], Any] = run_psoga_t
     runner : callable(task) -> result
         Picklable and importable on the workers (a module-level function). The
         contract is just ``runner(task)``: e.g. ``functools.partial`` of the study's run
-        helper. Default :func:`run_psoga_task`.
+        helper. Default :func:`run_psoga_task` (a bare PSOGA run and its history);
+        :func:`run_study_task` gives ``model.study.run_optimization``'s result.json.
     retries : int
         Re-runs of a task that raised; a task whose worker died is re-run by the
         scheduler (``allowed-failures``).

@@ -208,6 +208,18 @@ def test_run_many_matches_local_runs(cluster):
     assert remote[0]["best_x"] != remote[2]["best_x"]
 
 
+def test_run_many_with_the_study_runner(cluster):
+    from model.backends import run_study_task
+
+    _, client = cluster
+    task = RunTask(PROPELLANT, particles=12, seed=3, iterations=1)
+    (remote,) = run_many([task], client, runner=run_study_task)
+    local = run_study_task(task)
+    assert remote["format"] == local["format"] and remote["settings"]["seed"] == 3
+    assert remote["best_cost"] == local["best_cost"] and remote["design"] == local["design"]
+    assert _history(argparse.Namespace(history=remote["history"])) == _history(argparse.Namespace(history=local["history"]))
+
+
 def _failing_runner(task):
     raise RuntimeError(f"boom {task}")
 
@@ -283,6 +295,22 @@ def test_cli_workers_starts_and_stops_local_cluster(problem):
         cluster = ev._cluster
     finally:
         ev.close()
+    ev.close()  # a second close does nothing
     assert cluster.status.name == "closed"
     with pytest.raises(ProcessLookupError):
         os.kill(pids[0], 0)
+
+
+def test_optimize_cli_on_dask_writes_the_in_process_result(cluster, tmp_path):
+    """`lunar-ascent optimize --dask ADDRESS` gives the result.json of the in-process run."""
+    import json
+
+    from explorer.cli import main
+
+    lc, _ = cluster
+    base = ["optimize", "--propellant", PROPELLANT, "--particles", "16", "--iterations", "2", "--seed", "1", "--quiet"]
+    assert main(base + ["--out", str(tmp_path / "a")]) == 0
+    assert main(base + ["--out", str(tmp_path / "b"), "--dask", lc.scheduler_address, "--chunk-size", "5"]) == 0
+    a, b = (json.loads((tmp_path / n / "result.json").read_text()) for n in "ab")
+    assert a["design"] == b["design"] and a["best_cost"] == b["best_cost"] and a["evaluations"] == b["evaluations"]
+    assert _history(argparse.Namespace(history=a["history"])) == _history(argparse.Namespace(history=b["history"]))
