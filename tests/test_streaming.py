@@ -340,3 +340,22 @@ def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
         panel.close()
         server.stop()
     assert panel.live is None or not panel.live.running
+
+
+def test_shipped_example_session_replays_and_round_trips():
+    folder = S.default_sessions_dir()
+    path = folder / "example_lox-wax.rrd"
+    if not path.exists():
+        pytest.skip("example session not present")
+    assert S.resolve_recording(path) == path.resolve()
+    assert S.has_footer(path) and path.stat().st_size < 5 * 2**20
+    j = S.load_session("example_lox-wax", folder)
+    assert j["status"] == "finished"
+    design = Design.from_dict(j["design"])
+    ev = evaluate(design.to_array()[None, :], design.propellant)
+    # loose on purpose: the example was recorded with the model of its day; a larger drift
+    # means the model changed and the example should be regenerated (docs/sessions.md)
+    assert float(ev.lam[0]) == pytest.approx(j["best_lambda"], rel=1e-6)
+    assert bool(ev.feasible[0]) == j["best_feasible"]
+    ents = read_rrd(path)
+    assert ents["/convergence/cost/best"]["iterations"] == list(range(j["iterations_done"] + 1))
