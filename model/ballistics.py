@@ -47,11 +47,13 @@ class BallisticsSettings:
 
     eta_cstar: float = 0.98  #: c* efficiency (Eq. 6)
     eta_cf: float = 0.98  #: nozzle efficiency (Eq. 8)
-    steps_burn1: int = 24  #: RK4 steps over the first burn (accuracy vs reference: docs/validation.md)
+    steps_burn1: int = 32  #: RK4 steps over the first burn (accuracy vs reference: docs/validation.md)
     steps_burn2: int = 4  #: RK4 steps over the second burn
     secant_iterations: int = 2  #: per stage, warm-started from the previous stage
     ignition_iterations: int = 12  #: cold start at each ignition
     mach_iterations: int = 2  #: Newton steps for the exit Mach, warm-started
+    #: cap of the geometric grid parameter c (:func:`grid_stretch`); 0 = uniform grids
+    grid_stretch_max: float = 20.0
 
 
 # Reason bits of the ballistics (combined by the motor model into reason codes).
@@ -84,6 +86,7 @@ class BurnHistory:
     r_dot: np.ndarray  #: regression rate [m/s]
     m_ox: np.ndarray  #: oxidizer burned since this ignition [kg]
     p_tk: np.ndarray  #: (N,) tank pressure during this burn [Pa]
+    stretch: np.ndarray  #: (N,) grid parameter c of :func:`grid_times` (0 = uniform)
 
     @property
     def mdot(self) -> np.ndarray:
@@ -225,14 +228,26 @@ def _erosion_rate(D_t, of, p_c, of_st, s_fac):
     return s_fac * (0.025 / D_t) ** 0.2 * bracket * 1.0e-3
 
 
-def _burn_kernel_py(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
-                 n, eta_c, eta_cf, of_st, s_fac, iters, iters0, mach_iters, tab, H, flags, ranges, end):
-    """One burn for N designs: RK4 on (w = D_p^(2n+1), D_t, m_ox); fills H[field, i, k]."""
+@nb.njit(error_model="numpy", cache=True, inline="always")
+def _grid_time(T, c, u):
+    """t(u) = T ((1+c)^u - 1) / c: geometric in (t + T/c), uniform for c -> 0."""
+    if c < 1e-12:
+        return T * u
+    return T * math.expm1(u * math.log1p(c)) / c
+
+
+def _burn_kernel_py(D_p0, D_t0, duration, stretch, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
+                    n, eta_c, eta_cf, of_st, s_fac, iters, iters0, mach_iters, tab, H, T_nodes, flags, ranges, end):
+    """One burn for N designs: RK4 on (w = D_p^(2n+1), D_t, m_ox) over the nodes of
+    :func:`grid_times`; fills H[field, i, k] and the node times T_nodes[i, k]."""
     N = D_p0.shape[0]
     q = 2.0 * n + 1.0
     inv_q = 1.0 / q
     for i in nb.prange(N):
-        h = duration[i] / K
+        T = duration[i]
+        c_i = stretch[i]
+        for k in range(K + 1):
+            T_nodes[i, k] = _grid_time(T, c_i, k / K)
         kf, am, ae, ptk, z = k_fu[i], a_m[i], A_e[i], p_tk[i], Z[i]
         mg, pcg, mach = m_guess[i], pc_guess[i], mach_guess[i]
         fl = 0
@@ -244,6 +259,7 @@ def _burn_kernel_py(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess
         dt = np.empty(4)
         dm = np.empty(4)
         for k in range(K + 1):
+            h = T_nodes[i, k + 1] - T_nodes[i, k] if k < K else 0.0
             for st in range(4 if k < K else 1):
                 if st == 0:
                     Dp_s, Dt_s = D_p, D_t
@@ -286,6 +302,7 @@ def _burn_kernel_py(D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess
                     H[12, i, k] = r_dot
                     H[13, i, k] = m_burn
             if k < K:
+                h = T_nodes[i, k + 1] - T_nodes[i, k]
                 c = h / 6.0
                 w = w + c * (dw[0] + 2.0 * dw[1] + 2.0 * dw[2] + dw[3])
                 D_p = w**inv_q
@@ -384,20 +401,47 @@ class MotorConstants:
         return mdot * cs * _thrust_coefficient(gam, eps, pe, self.s.eta_cf)
 
 
+def grid_stretch(mc: "MotorConstants", D_p0, mdot_ox, duration, c_max):
+    """Grid parameter c = T / t_0 per design, capped at ``c_max``.
+
+    With constant mdot_ox, Eq. 3 gives w = D_p^(2n+1) = w_0 + w' t with
+    w' = 2 (2n+1) a (4 mdot_ox / pi)^n, i.e. D_p ~ (t + t_0)^(1/(2n+1)), t_0 = w_0 / w'.
+    A grid geometric in (t + t_0) resolves that power law equally well everywhere; a
+    uniform one under-resolves the start when t_0 << T (a small port with a large flow).
+    """
+    q = 2.0 * mc.n + 1.0
+    w_dot = 2.0 * q * mc.a_m * (4.0 * mdot_ox / np.pi) ** mc.n
+    with np.errstate(all="ignore"):
+        c = duration * w_dot / D_p0**q
+    return np.where(np.isfinite(c), np.clip(c, 0.0, c_max), 0.0)
+
+
+def grid_times(duration, stretch, K):
+    """(N, K+1) node times of the burn grid: t_k = T ((1+c)^(k/K) - 1) / c."""
+    u = np.arange(K + 1) / K
+    T = np.asarray(duration, float)[:, None]
+    c = np.asarray(stretch, float)[:, None]
+    with np.errstate(all="ignore"):
+        geo = T * np.expm1(u[None, :] * np.log1p(c)) / np.where(c > 1e-12, c, 1.0)
+    return np.where(c > 1e-12, geo, T * u[None, :])
+
+
 def _run_burn(mc: MotorConstants, D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, steps):
     N = D_p0.shape[0]
     K = int(steps)
+    stretch = grid_stretch(mc, D_p0, m_guess, duration, mc.s.grid_stretch_max)
     H = np.empty((len(_FIELDS), N, K + 1))
+    T_nodes = np.empty((N, K + 1))
     flags = np.zeros(N, dtype=np.int64)
     ranges = np.empty((4, N))
     end = np.empty((3, N))
     f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
     s = mc.s
-    _burn_kernel(N, f(D_p0), f(D_t0), f(duration), f(p_tk), f(Z), f(m_guess), f(pc_guess), f(mach_guess), K,
-                 mc.k_fu, mc.a_m, mc.A_e, mc.n, s.eta_cstar, s.eta_cf, mc.of_st, mc.s_fac, s.secant_iterations,
-                 s.ignition_iterations, s.mach_iterations, mc.tab, H, flags, ranges, end)
-    t = (duration / K)[:, None] * np.arange(K + 1)[None, :]
-    hist = BurnHistory(t=t, p_tk=p_tk, **{name: H[j] for j, name in enumerate(_FIELDS)})
+    _burn_kernel(N, f(D_p0), f(D_t0), f(duration), f(stretch), f(p_tk), f(Z), f(m_guess), f(pc_guess),
+                 f(mach_guess), K, mc.k_fu, mc.a_m, mc.A_e, mc.n, s.eta_cstar, s.eta_cf, mc.of_st, mc.s_fac,
+                 s.secant_iterations, s.ignition_iterations, s.mach_iterations, mc.tab, H, T_nodes, flags, ranges,
+                 end)
+    hist = BurnHistory(t=T_nodes, p_tk=p_tk, stretch=stretch, **{name: H[j] for j, name in enumerate(_FIELDS)})
     return hist, flags, ranges, end
 
 

@@ -121,7 +121,7 @@ class Evaluation:
 
 
 def _profile(burn) -> BurnProfile:
-    return BurnProfile(duration=burn.duration, thrust=burn.thrust, mdot=burn.mdot)
+    return BurnProfile(duration=burn.duration, thrust=burn.thrust, mdot=burn.mdot, stretch=burn.stretch)
 
 
 def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: bool = False,

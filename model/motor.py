@@ -92,22 +92,30 @@ class MotorResult:
 
 
 def _simpson_weights(K: int) -> np.ndarray:
-    """Composite Simpson weights on K (even) uniform intervals of unit length."""
+    """Composite Simpson weights on K (even) uniform intervals of unit length
+    (trapezoid weights for odd K)."""
+    w = np.ones(K + 1)
     if K % 2:
-        w = np.ones(K + 1)
         w[0] = w[-1] = 0.5
         return w
-    w = np.ones(K + 1)
     w[1:-1:2] = 4.0
     w[2:-1:2] = 2.0
     return w / 3.0
 
 
 def time_integral(burn: bl.BurnHistory, values: np.ndarray) -> np.ndarray:
-    """Integral over one burn of a (N, K+1) history (Simpson on the RK4 grid)."""
+    """Integral over one burn of a (N, K+1) history.
+
+    The grid is uniform in u with t = T ((1+c)^u - 1)/c (model.ballistics.grid_times),
+    so the integral is Simpson's rule in u of values * dt/du, dt/du = ln(1+c) (t + T/c)
+    (= T for the uniform grid).
+    """
     K = values.shape[1] - 1
-    h = burn.duration / K
-    return h * (values @ _simpson_weights(K))
+    T = burn.duration[:, None]
+    c = burn.stretch[:, None]
+    with np.errstate(all="ignore"):
+        jac = np.where(c > 1e-12, np.log1p(c) * (burn.t + T / np.where(c > 1e-12, c, 1.0)), T)
+    return (values * jac) @ _simpson_weights(K) / K
 
 
 def evaluate_motor(

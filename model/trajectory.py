@@ -69,18 +69,28 @@ PHASE_VERTICAL, PHASE_PITCH_OVER, PHASE_BLT, PHASE_COAST, PHASE_INSERTION = rang
 
 @dataclass
 class BurnProfile:
-    """One burn for N designs, sampled by the motor model on a uniform time grid.
+    """One burn for N designs, sampled by the motor model on a grid uniform in u.
 
-    duration : (N,) [s]; thrust : (N, K+1) vacuum thrust [N] at t_k = k duration / K;
+    duration : (N,) [s]; thrust : (N, K+1) vacuum thrust [N] at t_k = t(u_k), u_k = k/K;
     mdot : (N, K+1) total mass flow [kg/s] at the same times.  K >= 3.
+    stretch : (N,) geometric grid parameter c >= 0 (None: all 0): t(u) = T ((1+c)^u - 1)/c,
+    uniform in time for c = 0 (see :func:`model.ballistics.grid_times`).  Interpolation
+    is cubic in u, in which the motor's power-law start transient is smooth.
     """
 
     duration: np.ndarray
     thrust: np.ndarray
     mdot: np.ndarray
+    stretch: np.ndarray | None = None
 
     def __post_init__(self):
         self._coef = None
+        n0 = np.atleast_1d(np.asarray(self.duration)).shape[0]
+        self.stretch = np.zeros(n0) if self.stretch is None else np.broadcast_to(
+            np.asarray(self.stretch, dtype=float), (n0,)).copy()
+        # 1/ln(1+c) (0 marks the uniform grid)
+        with np.errstate(divide="ignore"):
+            self._inv_log = np.where(self.stretch > 1e-12, 1.0 / np.log1p(np.maximum(self.stretch, 1e-300)), 0.0)
         self.duration = np.atleast_1d(np.asarray(self.duration, dtype=float))
         self.thrust = np.atleast_2d(np.asarray(self.thrust, dtype=float))
         self.mdot = np.atleast_2d(np.asarray(self.mdot, dtype=float))
@@ -134,13 +144,15 @@ class BurnProfile:
     def sample_t(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Thrust [N] and mass flow [kg/s] at times ``s`` (M, N) since ignition, (M, N) each.
 
-        4-point cubic Lagrange interpolation on the uniform grid (see
-        :meth:`_coefficients`); times outside [0, duration] are clamped.
+        4-point cubic Lagrange interpolation in u (see :meth:`_coefficients`); times
+        outside [0, duration] are clamped.
         """
         K = self.K
         coef = self._coefficients()
         with np.errstate(all="ignore"):
-            u = np.clip(s * (K / self.duration), 0.0, float(K))
+            frac = s / self.duration
+            u = np.where(self._inv_log > 0.0, np.log1p(self.stretch * frac) * self._inv_log, frac) * K
+            u = np.clip(u, 0.0, float(K))
             u = np.where(np.isfinite(u), u, 0.0)
         j = np.minimum(u.astype(np.intp), K - 1)
         q = u - j
@@ -507,8 +519,10 @@ def fly(x: np.ndarray, burn1: BurnProfile, burn2: BurnProfile, m0: np.ndarray,
     th_orb = np.where(safe, th_orb, 0.0)
     t_2 = np.where(safe, t_2, 10.0)
     m0s = np.where(safe, m0, 1000.0)
-    b1 = BurnProfile(t_1, np.where(safe[:, None], burn1.thrust, 5000.0), np.where(safe[:, None], burn1.mdot, 1.0))
-    b2 = BurnProfile(t_2, np.where(safe[:, None], burn2.thrust, 5000.0), np.where(safe[:, None], burn2.mdot, 1.0))
+    b1 = BurnProfile(t_1, np.where(safe[:, None], burn1.thrust, 5000.0), np.where(safe[:, None], burn1.mdot, 1.0),
+                     np.where(safe, burn1.stretch, 0.0))
+    b2 = BurnProfile(t_2, np.where(safe[:, None], burn2.thrust, 5000.0), np.where(safe[:, None], burn2.mdot, 1.0),
+                     np.where(safe, burn2.stretch, 0.0))
 
     up, horiz, r0v, v0v = _launch_frame(mission)
     tracker = _Tracker(N, record)
