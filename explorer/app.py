@@ -949,6 +949,9 @@ class ExplorerSession:
         self._closed = True
         self._play_stop.set()
         self._wake.set()
+        panel = getattr(self, "optimise_panel", None)  # a closed tab stops its run and live viewer
+        if panel is not None:
+            panel.close()
 
 
 # --------------------------------------------------------------------------- app

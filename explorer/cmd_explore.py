@@ -48,5 +48,8 @@ def run(args) -> int:
     evaluate_design(design if design is not None else default_design(prop)[0])
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
                       sessions_dirs=args.sessions_dirs or ("sessions", "out"))
+    from explorer.optimise_panel import install_optimise_panel
+
+    install_optimise_panel(app)  # the "Optimise" panel of issue 6 in every tab
     serve(app)
     return 0
