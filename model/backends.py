@@ -296,8 +296,17 @@ class DaskEvaluator:
         else:
             # single-threaded processes: the evaluation is numpy (the GIL is released only
             # in parts), and one thread per process keeps BLAS/numba from oversubscribing.
-            self._cluster = distributed.LocalCluster(n_workers=int(workers), processes=True, threads_per_worker=1,
-                                                     dashboard_address=None, host="127.0.0.1")
+            import dask
+
+            # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in the worker environment;
+            # that disables glibc's adaptive mmap threshold, and the model's many large
+            # numpy temporaries then cost fresh pages every time: measured +30 % per
+            # evaluation (docs/benchmarks.md, "Dask backend"). Keep the other settings.
+            environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k != "MALLOC_TRIM_THRESHOLD_"}
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+                self._cluster = distributed.LocalCluster(n_workers=int(workers), processes=True, threads_per_worker=1,
+                                                         dashboard_address=None, host="127.0.0.1")
             self.client = distributed.Client(self._cluster)
         # what this object opened is closed at the latest when it is garbage-collected or
         # the interpreter exits, so a caller that forgets close() leaves no process behind
