@@ -28,6 +28,7 @@ only inside :class:`DaskEvaluator` and :func:`run_many`, so ``model`` works with
 from __future__ import annotations
 
 import json
+import os
 import weakref
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
@@ -199,6 +200,8 @@ def _worker_environment() -> dict:
     except Exception:  # noqa: BLE001 - not pip-installed: version unknown
         out["version"] = None
     out["numpy"] = np.__version__
+    # set by Dask's nanny by default; ~30 % slower evaluation (docs/cluster.md)
+    out["malloc_trim_threshold"] = os.environ.get("MALLOC_TRIM_THRESHOLD_")
     return out
 
 
@@ -302,9 +305,13 @@ class DaskEvaluator:
             # that disables glibc's adaptive mmap threshold, and the model's many large
             # numpy temporaries then cost fresh pages every time: measured +30 % per
             # evaluation (docs/benchmarks.md, "Dask backend"). Keep the other settings.
-            environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
-                       if k != "MALLOC_TRIM_THRESHOLD_"}
-            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            pre = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+            trim = pre.pop("MALLOC_TRIM_THRESHOLD_", None)
+            if trim is not None and os.environ.get("MALLOC_TRIM_THRESHOLD_") == str(trim):
+                # an earlier nanny of this process exported it (Dask sets it in os.environ
+                # before spawning), and children inherit os.environ
+                del os.environ["MALLOC_TRIM_THRESHOLD_"]
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}):
                 self._cluster = distributed.LocalCluster(n_workers=int(workers), processes=True, threads_per_worker=1,
                                                          dashboard_address=None, host="127.0.0.1")
             self.client = distributed.Client(self._cluster)

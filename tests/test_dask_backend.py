@@ -292,6 +292,8 @@ def test_cli_workers_starts_and_stops_local_cluster(problem):
     try:
         pids = list(ev.client.run(os.getpid).values())
         assert len(pids) == 1
+        # Dask's MALLOC_TRIM_THRESHOLD_=65536 (+30 % evaluation time) is not set on our workers
+        assert [e["malloc_trim_threshold"] for e in ev.check_workers().values()] == [None]
         cluster = ev._cluster
     finally:
         ev.close()
