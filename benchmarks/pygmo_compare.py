@@ -164,7 +164,7 @@ def run_pygmo(name: str, propellant: str, particles: int, iterations: int, seed:
         raise ValueError(f"algorithm = {name!r} is not known; allowed: pso_gen, sga, sade, cmaes")
     wall = time.perf_counter() - t0
     del _TRACKERS[key]
-    return _row(name, seed, tr, wall, pop_best=float(pop.champion_f[0]))
+    return _row(name, seed, tr, wall, pop_best=float(pop.champion_f[0]), x=pop.champion_x)
 
 
 def run_psoga(propellant: str, particles: int, iterations: int, seed: int, options=None) -> dict:
@@ -174,11 +174,11 @@ def run_psoga(propellant: str, particles: int, iterations: int, seed: int, optio
     opt = PSOGA(tr.problem, o, seed=seed, evaluator=tr.evaluate)
     opt.run(iterations)
     wall = time.perf_counter() - t0
-    return _row("psoga", seed, tr, wall, pop_best=float(opt.best_cost))
+    return _row("psoga", seed, tr, wall, pop_best=float(opt.best_cost), x=opt.result().best_x)
 
 
-def _row(name, seed, tr: Tracker, wall, pop_best) -> dict:
-    return dict(algorithm=name, seed=seed, evaluations=tr.evaluations, best_cost=tr.best_cost,
+def _row(name, seed, tr: Tracker, wall, pop_best, x) -> dict:
+    return dict(champion_x=[float(v) for v in x], algorithm=name, seed=seed, evaluations=tr.evaluations, best_cost=tr.best_cost,
                 champion_cost=pop_best, best_lambda=tr.best_lambda, best_feasible=tr.best_feasible,
                 best_feasible_lambda=tr.best_feasible_lambda, first_feasible_evaluations=tr.first_feasible,
                 misses=tr.misses, batches=tr.batches, wall_s=wall, eval_wall_s=tr.wall_eval)
