@@ -95,6 +95,9 @@ def add_parser(sub) -> None:
                    help="continue from a checkpoint up to --iterations in total (seed, particles and "
                         "options come from the checkpoint)")
     add_backend_arguments(p)  # --dask ADDRESS / --workers N / --chunk-size (docs/cluster.md)
+    from explorer.streaming import add_rerun_arguments
+
+    add_rerun_arguments(p)  # --rerun / --spawn / --session (docs/sessions.md)
     p.set_defaults(run=run)
 
     s = sub.add_parser("sensitivity", help="PSOGA population-size study (Fig. 8): cost-vs-iteration curves",
@@ -107,6 +110,7 @@ def add_parser(sub) -> None:
     s.add_argument("--iterations", type=_int_at_least(1), default=100, help="iterations per run (default 100)")
     s.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default out/<utc>_<propellant>_sensitivity/); must not hold sensitivity.json")
+    add_backend_arguments(s)  # with --dask/--workers each (N, seed) run is one task on the cluster
     s.set_defaults(run=run_sensitivity)
 
 
@@ -282,6 +286,16 @@ def run(args) -> int:
     checkpoint = out / "checkpoint.npz" if (args.checkpoint_every or args.resume) else None
 
     callbacks, evaluator = build_run_hooks(args)
+    from explorer.streaming import streamer_from_args
+
+    # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
+    recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
+        particles=options.particles if options else None, iterations=iterations,
+        options=options.to_dict() if options else None))
+    if recorder is not None:
+        callbacks = list(callbacks) + [recorder]
+        if checkpoint is None:
+            checkpoint = recorder.checkpoint_path  # the session can be resumed
     bar = None
     if not args.quiet:
         bar = Progress(iterations)
@@ -295,9 +309,17 @@ def run(args) -> int:
                 options=options, callbacks=callbacks, stop=stop, checkpoint=checkpoint,
                 checkpoint_every=args.checkpoint_every or 10, resume=args.resume, evaluator=evaluator,
                 extra_settings=dict(out=str(out)))
+    except BaseException as e:
+        if recorder is not None:
+            recorder.fail(e)
+        raise
     finally:
         if bar is not None:
             bar.close()
+        if evaluator is not None and hasattr(evaluator, "close"):
+            evaluator.close()  # stops a Dask cluster it started
+    if recorder is not None:
+        recorder.finish(result)
     path = write_json_atomic(out / "result.json", result)
     print(summary(result))
     print(f"wrote {path}" + (f" (checkpoint {checkpoint})" if checkpoint else ""))
@@ -322,13 +344,18 @@ def run_sensitivity(args) -> int:
         return [bars[-1]]
 
     stop = threading.Event()
+    backend = evaluator_from_args(args, AscentProblem(args.propellant))
+    client = getattr(backend, "client", None)  # Dask: whole runs as tasks, no per-run progress bars
     try:
         with _sigint_stops(stop):
             data = sensitivity(args.propellant, args.particles, args.seeds, args.iterations, options=options,
-                               out_dir=out, callbacks_for=callbacks_for, stop=stop)
+                               out_dir=out, callbacks_for=None if client is not None else callbacks_for,
+                               stop=stop, client=client, evaluator=None if client is not None else backend)
     finally:
         if bars:
             bars[-1].close()
+        if backend is not None and hasattr(backend, "close"):
+            backend.close()
     print(f"{data['status']}: {len(data['runs'])} runs, {args.propellant}, {args.iterations} iterations")
     print(f"{'N':>7} {'seed':>5} {'best cost':>11} {'lambda':>8} {'feasible':>9} {'wall s':>8}")
     for r in data["runs"]:

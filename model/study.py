@@ -266,9 +266,13 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
                 options: PSOGAOptions | None = None, out_dir: str | os.PathLike | None = None,
                 callbacks_for: Callable[[int, int], Iterable[Callable]] | None = None,
                 stop: threading.Event | None = None, evaluator=None,
-                mission: Mission = DEFAULT_MISSION) -> dict:
+                mission: Mission = DEFAULT_MISSION, client=None) -> dict:
     """Run every (particle count, seed) pair for ``iterations`` and collect the best-cost
     curves (paper Fig. 8: cost versus iteration for several population sizes).
+
+    ``client`` (a ``distributed.Client``): run the pairs as independent tasks on that
+    Dask cluster (:func:`model.backends.run_many`) instead of one after the other here;
+    each task is a whole :func:`run_optimization`, the results are the same.
 
     ``options`` (particles ignored) apply to every run. ``callbacks_for(N, seed)`` may return
     callbacks for that run (e.g. a progress bar). With ``out_dir``, writes
@@ -284,12 +288,26 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
     runs = []
     out = Path(out_dir) if out_dir is not None else None
     status = "finished"
-    for n in particles:
-        for s in seeds:
-            o = PSOGAOptions.from_dict({**base, "particles": int(n)})
-            cbs = list(callbacks_for(n, s)) if callbacks_for is not None else []
-            r = run_optimization(propellant, iterations=iterations, seed=int(s), options=o, callbacks=cbs,
-                                 stop=stop, evaluator=evaluator, mission=mission)
+    pairs = [(int(n), int(s)) for n in particles for s in seeds]
+    if client is not None:
+        from .backends import RunTask, run_many, run_study_task
+
+        if mission != DEFAULT_MISSION:
+            raise ValueError("mission: the cluster path runs the default mission only")
+        tasks = [RunTask(propellant, n, s, int(iterations), options={k: v for k, v in base.items() if k != "particles"})
+                 for n, s in pairs]
+        results = iter(run_many(tasks, client, runner=run_study_task))
+    else:
+        results = None
+    for n, s in pairs:
+        if True:  # one run per (N, seed): here, or its result from the cluster
+            if results is not None:
+                r = next(results)
+            else:
+                o = PSOGAOptions.from_dict({**base, "particles": int(n)})
+                cbs = list(callbacks_for(n, s)) if callbacks_for is not None else []
+                r = run_optimization(propellant, iterations=iterations, seed=int(s), options=o, callbacks=cbs,
+                                     stop=stop, evaluator=evaluator, mission=mission)
             if out is not None:
                 write_json_atomic(out / f"run_N{n}_s{s}.json", r)
             runs.append(dict(
@@ -305,8 +323,6 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
             if r["status"] == "stopped":
                 status = "stopped"
                 break
-        if status == "stopped":
-            break
     data = dict(format="lunar-ascent-sensitivity-1", propellant=propellant, particles=[int(n) for n in particles],
                 seeds=[int(s) for s in seeds], iterations=int(iterations), options=base, status=status, runs=runs)
     if out is not None:

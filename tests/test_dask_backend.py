@@ -316,3 +316,15 @@ def test_optimize_cli_on_dask_writes_the_in_process_result(cluster, tmp_path):
     a, b = (json.loads((tmp_path / n / "result.json").read_text()) for n in "ab")
     assert a["design"] == b["design"] and a["best_cost"] == b["best_cost"] and a["evaluations"] == b["evaluations"]
     assert _history(argparse.Namespace(history=a["history"])) == _history(argparse.Namespace(history=b["history"]))
+
+
+def test_sensitivity_study_on_the_cluster_equals_in_process(cluster):
+    """Issue 7: the Fig. 8 study runs its (particle count, seed) runs as independent tasks."""
+    from model.study import sensitivity
+
+    _, client = cluster
+    here = sensitivity(PROPELLANT, [12, 16], [0, 1], 2)
+    there = sensitivity(PROPELLANT, [12, 16], [0, 1], 2, client=client)
+    assert [(r["particles"], r["seed"]) for r in there["runs"]] == [(12, 0), (12, 1), (16, 0), (16, 1)]
+    assert [r["curve_best_cost"] for r in there["runs"]] == [r["curve_best_cost"] for r in here["runs"]]
+    assert [r["lambda"] for r in there["runs"]] == [r["lambda"] for r in here["runs"]]
