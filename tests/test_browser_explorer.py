@@ -3,7 +3,8 @@
 Starts the app on a free 127.0.0.1 port, waits for the scene, moves a slider with the
 keyboard, and checks that the page's lambda readout and constraint panel show what
 :func:`model.evaluate.evaluate_design` gives for the design the server now holds. Saves
-screenshots to ``test-artifacts/`` and the README's ``docs/img/explorer.png``.
+screenshots to ``test-artifacts/`` (and, with LUNAR_ASCENT_UPDATE_DOCS_IMG=1, the README's
+``docs/img/explorer.png``).
 """
 from __future__ import annotations
 
@@ -114,8 +115,9 @@ def test_slider_through_page_updates_readouts(explorer, capfd):
     _tidy_for_screenshot(page)
     time.sleep(1.0)  # let the renderer draw the new meshes before the screenshot
     page.screenshot(path=str(ARTIFACTS / "explorer.png"))
-    (ROOT / "docs" / "img").mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(ARTIFACTS / "explorer.png", ROOT / "docs" / "img" / "explorer.png")
+    if os.environ.get("LUNAR_ASCENT_UPDATE_DOCS_IMG") == "1":  # refresh the README's screenshot on request
+        (ROOT / "docs" / "img").mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(ARTIFACTS / "explorer.png", ROOT / "docs" / "img" / "explorer.png")
 
     # --- bad input typed into the slider's number box: clipped, no traceback --------------
     lo, hi = DESIGN_SPACE.bounds(after.propellant)
