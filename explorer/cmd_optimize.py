@@ -21,6 +21,7 @@ from pathlib import Path
 from explorer.backend_cli import add_backend_arguments, evaluator_from_args
 from model.evaluate import AscentProblem
 from model.propellants import PROPELLANTS
+from model.cmaes import CMAESOptions, is_cmaes_checkpoint
 from model.psoga import PSOGAOptions
 from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, sensitivity,
                          write_json_atomic)
@@ -54,14 +55,16 @@ def _int_list(lo: int):
 
 def _option_pair(s: str) -> tuple[str, object]:
     if "=" not in s:
-        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE (a PSOGAOptions field)")
+        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE (a PSOGAOptions or CMAESOptions field)")
     k, v = s.split("=", 1)
     k = k.strip()
-    known = PSOGAOptions.__dataclass_fields__
-    if k not in known or k == "particles":
-        allowed = ", ".join(n for n in known if n != "particles")
-        raise argparse.ArgumentTypeError(f"{k!r} is not a PSOGA option (use --particles for the population); "
-                                         f"allowed: {allowed}")
+    # which algorithm's field it must be is checked once --algorithm is known (_options_from_args)
+    known = [n for n in (*PSOGAOptions.__dataclass_fields__, *CMAESOptions.__dataclass_fields__)
+             if n not in ("particles", "popsize")]
+    if k not in known:
+        allowed = ", ".join(dict.fromkeys(known))
+        raise argparse.ArgumentTypeError(f"{k!r} is not a PSOGA or CMA-ES option (use --particles for the "
+                                         f"population); allowed: {allowed}")
     try:
         val = json.loads(v)
     except json.JSONDecodeError:
@@ -82,8 +85,12 @@ def add_parser(sub) -> None:
                        description="Run PSOGA on the coupled motor + trajectory problem and write result.json "
                                    "(settings, best design, its report, per-iteration history).")
     _add_common(p)
+    p.add_argument("--algorithm", choices=["psoga", "cmaes"], default=None,
+                   help="optimiser: psoga (default, the paper's Sec. 4.1) or cmaes (CMA-ES via pycma; "
+                        "better optima on our model, docs/optimizer.md); --set applies to its options")
     p.add_argument("--particles", type=_int_at_least(4), default=None,
-                   help=f"population N, PSO + GA (default {DEFAULT_PARTICLES}; the paper used 10,000)")
+                   help=f"population N, PSO + GA, or CMA-ES designs per generation (default "
+                        f"{DEFAULT_PARTICLES}; the paper used 10,000)")
     p.add_argument("--iterations", type=_int_at_least(0), default=None,
                    help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS})")
     p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed of the optimiser (default 0)")
@@ -216,10 +223,24 @@ def _utc_stamp() -> str:
     return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def _options_from_args(args, particles: int) -> PSOGAOptions:
-    d = PSOGAOptions(particles=particles).to_dict()
+def _options_from_args(args, particles: int) -> PSOGAOptions | CMAESOptions:
+    """The chosen algorithm's options: defaults, population ``particles``, then --set."""
+    if (getattr(args, "algorithm", None) or "psoga") == "cmaes":
+        cls, d = CMAESOptions, CMAESOptions(popsize=particles).to_dict()
+    else:
+        cls, d = PSOGAOptions, PSOGAOptions(particles=particles).to_dict()
+    for k, _ in args.set_options:
+        if k not in d:
+            raise ValueError(f"--set {k}: not a {cls.__name__} field (another algorithm's option?); "
+                             f"allowed: {', '.join(n for n in d if n not in ('particles', 'popsize'))}")
     d.update(dict(args.set_options))
-    return PSOGAOptions.from_dict(d)  # ValueError names a bad field
+    return cls.from_dict(d)  # ValueError names a bad field
+
+
+def _population(options) -> int | None:
+    if options is None:
+        return None
+    return options.popsize if isinstance(options, CMAESOptions) else options.particles
 
 
 def build_run_hooks(args) -> tuple[list, object | None]:
@@ -283,14 +304,21 @@ def run(args) -> int:
     iterations = args.iterations if args.iterations is not None else DEFAULT_ITERATIONS
     out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
     out.mkdir(parents=True, exist_ok=True)
-    checkpoint = out / "checkpoint.npz" if (args.checkpoint_every or args.resume) else None
+    if args.resume is not None:
+        algorithm = "cmaes" if is_cmaes_checkpoint(args.resume) else "psoga"
+        if args.algorithm is not None and args.algorithm != algorithm:
+            raise ValueError(f"--algorithm {args.algorithm}: the checkpoint {args.resume!r} is a {algorithm} one")
+    else:
+        algorithm = args.algorithm or "psoga"
+    ckpt_name = "checkpoint.pkl" if algorithm == "cmaes" else "checkpoint.npz"  # CMA-ES: a pickle
+    checkpoint = out / ckpt_name if (args.checkpoint_every or args.resume) else None
 
     callbacks, evaluator = build_run_hooks(args)
     from explorer.streaming import streamer_from_args
 
     # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
     recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
-        particles=options.particles if options else None, iterations=iterations,
+        particles=_population(options), iterations=iterations, algorithm=algorithm,
         options=options.to_dict() if options else None))
     if recorder is not None:
         callbacks = list(callbacks) + [recorder]
@@ -304,9 +332,11 @@ def run(args) -> int:
     try:
         with _sigint_stops(stop):
             result = run_optimization(
-                propellant, particles=None if args.resume else options.particles, iterations=iterations,
+                propellant, particles=None if args.resume else _population(options), iterations=iterations,
                 seed=None if args.resume else (args.seed if args.seed is not None else 0),
-                options=options, callbacks=callbacks, stop=stop, checkpoint=checkpoint,
+                options=options if algorithm == "psoga" else None, algorithm=algorithm,
+                cmaes_options=options if algorithm == "cmaes" else None,
+                callbacks=callbacks, stop=stop, checkpoint=checkpoint,
                 checkpoint_every=args.checkpoint_every or 10, resume=args.resume, evaluator=evaluator,
                 extra_settings=dict(out=str(out)))
     except BaseException as e:

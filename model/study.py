@@ -24,11 +24,13 @@ from .design import Design
 from .evaluate import AscentProblem, evaluate
 from .mission import DEFAULT_MISSION, Mission
 from .propellants import PROPELLANTS
+from .cmaes import CMAES, CMAESOptions, is_cmaes_checkpoint
 from .psoga import PSOGA, IterationState, PSOGAOptions
 
 __all__ = [
     "DEFAULT_PARTICLES",
     "DEFAULT_ITERATIONS",
+    "ALGORITHMS",
     "RESULT_FORMAT",
     "default_options",
     "run_optimization",
@@ -44,6 +46,10 @@ DEFAULT_PARTICLES = 2000
 DEFAULT_ITERATIONS = 200
 
 RESULT_FORMAT = "lunar-ascent-result-1"
+
+#: Optimisers of :func:`run_optimization`: the paper's PSOGA (default) and CMA-ES, kept
+#: because it beats PSOGA on our model (docs/benchmarks.md, docs/reproduction.md).
+ALGORITHMS = ("psoga", "cmaes")
 
 
 def default_options(particles: int = DEFAULT_PARTICLES, **changes) -> PSOGAOptions:
@@ -159,8 +165,9 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
                      checkpoint: str | os.PathLike | None = None, checkpoint_every: int = 10,
                      resume: str | os.PathLike | None = None,
                      evaluator: Callable[[np.ndarray], Any] | None = None,
-                     mission: Mission = DEFAULT_MISSION, extra_settings: dict | None = None) -> dict:
-    """Run PSOGA on the ascent problem of ``propellant`` and return the result.json object.
+                     mission: Mission = DEFAULT_MISSION, extra_settings: dict | None = None,
+                     algorithm: str | None = None, cmaes_options: CMAESOptions | None = None) -> dict:
+    """Run PSOGA (or CMA-ES) on the ascent problem of ``propellant`` and return the result.json object.
 
     Parameters
     ----------
@@ -178,6 +185,12 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     resume : a checkpoint to continue from (its seed, options and particle count are used;
         given ``seed``/``particles``/``options`` must agree with it).
     evaluator : replaces ``problem.evaluate`` (a parallel backend; must be row-wise).
+    algorithm : "psoga" (default, the paper's) or "cmaes" (:class:`model.cmaes.CMAES`); when
+        resuming, None takes it from the checkpoint. For "cmaes", ``particles`` is the
+        population per generation (``cmaes_options.popsize``), ``options`` must be None,
+        and the checkpoint is a pickle (:meth:`model.cmaes.CMAES.save_checkpoint`).
+    cmaes_options : CMA-ES options (default :class:`model.cmaes.CMAESOptions` with
+        ``popsize = particles``).
 
     Returns
     -------
@@ -193,8 +206,22 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     checkpoint_every = _check_int("checkpoint_every", checkpoint_every, 1)
     problem = AscentProblem(propellant, mission)
     cbs = ([callback] if callback is not None else []) + list(callbacks)
-
-    if resume is not None:
+    if algorithm is not None and algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm = {algorithm!r} is not known; allowed: {', '.join(ALGORITHMS)}")
+    if resume is not None and Path(resume).exists():
+        found = "cmaes" if is_cmaes_checkpoint(resume) else "psoga"
+        if algorithm is not None and algorithm != found:
+            raise ValueError(f"algorithm = {algorithm!r} differs from the checkpoint's ({found!r}); "
+                             "omit it when resuming")
+        algorithm = found
+    algorithm = algorithm or "psoga"
+    if algorithm == "cmaes":
+        if options is not None:
+            raise ValueError("options (PSOGAOptions) given with algorithm = 'cmaes'; use cmaes_options")
+        opt = _make_cmaes(problem, particles, seed, cmaes_options, resume, iterations, evaluator)
+    elif cmaes_options is not None:
+        raise ValueError("cmaes_options given with algorithm = 'psoga'; use options")
+    elif resume is not None:
         opt = PSOGA.from_checkpoint(resume, problem, evaluator=evaluator)
         if particles is not None and particles != opt.options.particles:
             raise ValueError(f"particles = {particles} differs from the checkpoint's "
@@ -236,7 +263,8 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     ev = evaluate(res.best_x[None, :], propellant, mission)
     report = ev.report(0)
     history = [{k: _finite(v) for k, v in h.items()} for h in res.history]
-    settings = dict(propellant=propellant, particles=opt.options.particles, iterations=iterations,
+    pop = opt.options.popsize if algorithm == "cmaes" else opt.options.particles
+    settings = dict(propellant=propellant, particles=pop, iterations=iterations, algorithm=algorithm,
                     seed=opt.seed, options=opt.options.to_dict(), mission=mission.to_dict(),
                     resumed_from=str(resume) if resume is not None else None)
     if extra_settings:
@@ -257,6 +285,29 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
         nonfinite=int(res.nonfinite),
         status=status,
     )
+
+
+def _make_cmaes(problem, particles, seed, cmaes_options, resume, iterations, evaluator) -> CMAES:
+    """The CMA-ES optimiser of :func:`run_optimization`: new, or resumed from a checkpoint."""
+    if resume is not None:
+        opt = CMAES.from_checkpoint(resume, problem, evaluator=evaluator)
+        if particles is not None and particles != opt.options.popsize:
+            raise ValueError(f"particles = {particles} differs from the checkpoint's popsize "
+                             f"({opt.options.popsize}); omit it when resuming")
+        if cmaes_options is not None and cmaes_options != opt.options:
+            raise ValueError("cmaes_options differ from the checkpoint's; omit them when resuming")
+        if seed is not None and seed != opt.seed:
+            raise ValueError(f"seed = {seed} differs from the checkpoint's ({opt.seed}); omit it when resuming")
+        if opt.iteration > iterations:
+            raise ValueError(f"iterations = {iterations} is below the checkpoint's iteration "
+                             f"({opt.iteration}); give the total iteration count")
+        return opt
+    if cmaes_options is None:
+        cmaes_options = CMAESOptions(popsize=particles if particles is not None else DEFAULT_PARTICLES)
+    elif particles is not None and particles != cmaes_options.popsize:
+        raise ValueError(f"particles = {particles} differs from cmaes_options.popsize = {cmaes_options.popsize}")
+    seed = _check_int("seed", 0 if seed is None else seed, 0)
+    return CMAES(problem, cmaes_options, seed=seed, evaluator=evaluator)
 
 
 # --------------------------------------------------------------------------------------

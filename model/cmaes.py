@@ -1,0 +1,403 @@
+"""CMA-ES alternative to PSOGA, on the same problem interface, batches and hooks.
+
+The paper optimises with PSOGA (Sec. 4.1, :mod:`model.psoga`). On our model pygmo's CMA-ES
+reaches better optima from random starts with the same evaluation budget
+(docs/benchmarks.md, "PSOGA against pygmo"), so CMA-ES is kept available as an option
+(``lunar-ascent optimize --algorithm cmaes``). This module wraps pycma (package ``cma``,
+Hansen's reference implementation) in an ask/tell loop so that:
+
+* every generation is ONE evaluator call of ``popsize`` rows (a parallel backend sees the
+  same large batches as with PSOGA);
+* :meth:`CMAES.step` returns a :class:`model.psoga.IterationState` (the CMA-ES population in
+  the ``pso_*`` fields, empty ``ga_*`` fields), so the progress bar, the rerun streaming and
+  any other per-iteration callback work unchanged;
+* :meth:`CMAES.run` returns a :class:`model.psoga.OptimizeResult` with PSOGA's history format.
+
+Search space: the unit box [0, 1]^d, scaled to physical units at evaluation (as PSOGA);
+bounds by pycma's ``bounds = [0, 1]`` (its default ``BoundTransform``: sampled points are
+mapped smoothly into the box, so every evaluated point is inside it; no penalty).
+
+Iteration 0 evaluates ``popsize`` uniform random designs and starts the CMA-ES mean at the
+best of them (``x0 = "random_best"``; pygmo's cmaes in benchmarks/pygmo_compare.py is also
+handed an evaluated random population); each later iteration is one CMA-ES generation.
+A budget of ``popsize * (K + 1)`` evaluations therefore matches PSOGA's ``N * (K + 1)``.
+
+Determinism: pycma samples with its option ``randn`` (default ``np.random.randn``, numpy's
+*global* generator, seeded by its option ``seed``, where 0 means "from the clock"). We give
+it instead the bound ``randn`` of this optimiser's own ``numpy.random.RandomState(seed)``
+and ``seed = nan`` (pycma then never touches the global state). Our own draws (the random
+initial population, restart means) come from a ``numpy.random.Generator(PCG64(seed))``.
+Same seed, options and costs give bitwise the same run; a checkpoint pickles the pycma
+object together with that RandomState (one pickle, so the bound ``randn`` still points to
+it after loading), and a resumed run continues bitwise identically (tested).
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import tempfile
+import threading
+import time
+import warnings
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .psoga import DEFAULT_NAN_COST, IterationState, OptimizeResult, Problem, _scalar
+
+__all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "is_cmaes_checkpoint"]
+
+#: Version tag written into every checkpoint (bumped on incompatible changes).
+CHECKPOINT_FORMAT = "cmaes-checkpoint-1"
+
+_X0_MODES = ("random_best", "center")
+
+
+@dataclass(frozen=True)
+class CMAESOptions:
+    """Every tunable of the CMA-ES runner (reasons in docs/optimizer.md, "CMA-ES option").
+
+    popsize : lambda, designs per generation. Default 2000 = PSOGA's default N, so that
+        ``--iterations`` means the same budget; pycma's own default (4 + 3 ln d = 12 for
+        d = 16) is far too small for a 400,000-evaluation budget on this multimodal
+        problem, and pygmo's cmaes with a population of 2000 is what beat PSOGA.
+    sigma0 : initial step size in unit-box widths.
+    x0 : "random_best" (iteration 0 evaluates popsize uniform random designs; the mean
+        starts at the best) or "center" (mean 0.5 in every variable; iteration 0 is then
+        the first CMA-ES generation).
+    restarts : maximum number of IPOP restarts: when pycma's termination criteria fire
+        (``es.stop()``), start again from a uniform random mean with the population
+        multiplied by ``incpopsize``. 0: never restart; the run continues with the same
+        strategy until the iterations are used up (as pygmo with ftol = xtol = 0).
+    incpopsize : population factor per restart.
+    active : pycma's ``CMA_active`` (negative weights for the worst half).
+    nan_cost : finite cost given to non-finite results; None = problem.infeasible_cost
+        if defined, else 1e6.
+    """
+
+    popsize: int = 2000
+    sigma0: float = 0.3
+    x0: str = "random_best"
+    restarts: int = 0
+    incpopsize: float = 2.0
+    active: bool = True
+    nan_cost: float | None = None
+
+    def __post_init__(self):
+        def bad(name, allowed):
+            raise ValueError(f"CMAESOptions.{name} = {getattr(self, name)!r} is not allowed; {allowed}")
+
+        if isinstance(self.popsize, bool) or not isinstance(self.popsize, (int, np.integer)) or self.popsize < 4:
+            bad("popsize", "need an integer >= 4")
+        if not (isinstance(self.sigma0, (int, float)) and math.isfinite(self.sigma0) and 0.0 < self.sigma0 <= 1.0):
+            bad("sigma0", "need 0 < sigma0 <= 1 (unit-box widths)")
+        if self.x0 not in _X0_MODES:
+            bad("x0", f"allowed: {', '.join(_X0_MODES)}")
+        if isinstance(self.restarts, bool) or not isinstance(self.restarts, (int, np.integer)) or self.restarts < 0:
+            bad("restarts", "need an integer >= 0")
+        if not (isinstance(self.incpopsize, (int, float)) and math.isfinite(self.incpopsize) and self.incpopsize >= 1.0):
+            bad("incpopsize", "need a finite number >= 1")
+        if not isinstance(self.active, (bool, np.bool_)):
+            bad("active", "need true or false")
+        if self.nan_cost is not None and not (isinstance(self.nan_cost, (int, float)) and math.isfinite(self.nan_cost)):
+            bad("nan_cost", "need None or a finite number")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "CMAESOptions":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown CMAESOptions field(s) {unknown}; known: {', '.join(sorted(known))}")
+        return cls(**dict(d))
+
+
+def is_cmaes_checkpoint(path: str | os.PathLike) -> bool:
+    """True if ``path`` starts like a pickle (a CMA-ES checkpoint), False for PSOGA's .npz (zip)."""
+    with open(path, "rb") as f:
+        return f.read(1) == b"\x80"
+
+
+class CMAES:
+    """CMA-ES (pycma ask/tell) on a :class:`model.psoga.Problem`, PSOGA-compatible interface.
+
+    Parameters
+    ----------
+    problem : Problem
+        Bounds ``lower``/``upper`` (d,) in physical units and ``evaluate``.
+    options : CMAESOptions
+    seed : int >= 0
+    evaluator : callable (N, d) -> result, optional
+        Replaces ``problem.evaluate`` (e.g. a parallel backend); must be row-wise.
+    """
+
+    def __init__(self, problem: Problem, options: CMAESOptions | None = None, seed: int = 0,
+                 evaluator: Callable[[np.ndarray], Any] | None = None):
+        self.problem = problem
+        self.options = options if options is not None else CMAESOptions()
+        if not isinstance(self.options, CMAESOptions):
+            raise ValueError(f"options = {self.options!r} is not a CMAESOptions")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed = {seed!r} is not allowed; need an integer >= 0")
+        self.seed = int(seed)
+        lo = np.asarray(problem.lower, dtype=float).reshape(-1)
+        hi = np.asarray(problem.upper, dtype=float).reshape(-1)
+        if lo.shape != hi.shape or lo.size < 2:
+            raise ValueError(f"problem.lower (shape {lo.shape}) and problem.upper (shape {hi.shape}) "
+                             "must be of equal shape (d,) with d >= 2 (pycma needs d >= 2)")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
+            raise ValueError(f"problem bounds must be finite with upper >= lower; got lower = {lo}, upper = {hi}")
+        self.lower, self.upper = lo, hi
+        self.d = lo.size
+        self._evaluator = evaluator if evaluator is not None else problem.evaluate
+        o = self.options
+        self.nan_cost = float(o.nan_cost) if o.nan_cost is not None else \
+            float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+
+        self.rng = np.random.Generator(np.random.PCG64(self.seed))
+        self._rs = np.random.RandomState(self.seed)  # pycma's sampling generator (module doc)
+        self.es = None
+        self.popsize = int(o.popsize)
+        self.restarts_done = 0
+        self.initialized = False
+        self.iteration = -1
+        self.evaluations = 0
+        self.nonfinite = 0
+        self.wall_s = 0.0
+        self.history: list[dict] = []
+        self.best_x = np.full(self.d, 0.5)
+        self.best_cost = math.inf
+        self.best_info: dict = {}
+        self.pop_x = np.zeros((0, self.d))
+        self.pop_cost = np.zeros(0)
+        self._last_state: IterationState | None = None
+
+    # ---------------------------------------------------------------- helpers
+    def to_physical(self, u: np.ndarray) -> np.ndarray:
+        """Unit box -> physical units; clipped so rounding never leaves the bounds."""
+        x = self.lower + np.asarray(u, float) * (self.upper - self.lower)
+        return np.clip(x, self.lower, self.upper)
+
+    def _new_strategy(self, mean: np.ndarray):
+        import cma  # imported here: PSOGA users do not need the package
+
+        o = self.options
+        opts = {
+            "popsize": self.popsize, "bounds": [0.0, 1.0], "seed": math.nan, "randn": self._rs.randn,
+            "CMA_active": bool(o.active), "verbose": -9, "verb_disp": 0, "verb_log": 0,
+            "verb_filenameprefix": os.devnull,
+        }
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
+            self.es = cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), o.sigma0, opts)
+
+    def evaluate_batch(self, x: np.ndarray) -> tuple[np.ndarray, dict, int]:
+        """Evaluate physical designs x (N, d): (cost (N,) finite, info, n_nonfinite).
+        Non-finite costs become ``nan_cost``; evaluator exceptions propagate with a note."""
+        n = x.shape[0]
+        try:
+            res = self._evaluator(x)
+        except Exception as e:  # noqa: BLE001 - re-raised unchanged, with context
+            e.add_note(f"CMAES: the evaluator raised on a batch of {n} designs at iteration "
+                       f"{self.iteration + 1} (seed {self.seed}); the optimiser state is unchanged")
+            raise
+        if hasattr(res, "cost"):
+            cost = np.asarray(res.cost, dtype=float)
+            info = getattr(res, "info", None) or {}
+        else:
+            cost, info = np.asarray(res, dtype=float), {}
+        if cost.shape != (n,):
+            raise ValueError(f"evaluator returned cost of shape {cost.shape}; expected ({n},)")
+        info = {k: np.asarray(v) for k, v in dict(info).items()}
+        for k, v in info.items():
+            if v.shape != (n,):
+                raise ValueError(f"evaluator info[{k!r}] has shape {v.shape}; expected ({n},)")
+        bad = ~np.isfinite(cost)
+        nbad = int(bad.sum())
+        if nbad:
+            cost = np.where(bad, self.nan_cost, cost)
+        return cost, info, nbad
+
+    # ---------------------------------------------------------------- iterations
+    def step(self) -> IterationState:
+        """One iteration (iteration 0 = random initial population or first generation).
+
+        Transactional: if the evaluator raises, the optimiser (pycma state included) is
+        as before the call."""
+        t0 = time.perf_counter()
+        # one pickle of the strategy and its RandomState keeps the bound randn pointing to it
+        snap = pickle.dumps((self.es, self._rs, self.rng.bit_generator.state, self.popsize,
+                             self.restarts_done))
+        try:
+            return self._step(t0)
+        except BaseException:
+            self.es, self._rs, rng, self.popsize, self.restarts_done = pickle.loads(snap)
+            self.rng.bit_generator.state = rng
+            raise
+
+    def _step(self, t0: float) -> IterationState:
+        o = self.options
+        tell = True
+        if not self.initialized and o.x0 == "random_best":
+            u = self.rng.random((self.popsize, self.d))
+            tell = False
+        else:
+            if self.es is None:
+                self._new_strategy(np.full(self.d, 0.5))
+            elif o.restarts > self.restarts_done and self.es.stop():
+                # IPOP: larger population, fresh uniform random mean
+                self.restarts_done += 1
+                self.popsize = int(math.ceil(self.popsize * o.incpopsize))
+                self._new_strategy(self.rng.random(self.d))
+            sols = self.es.ask()
+            u = np.asarray(sols, dtype=float)
+        te = time.perf_counter()
+        cost, info, nbad = self.evaluate_batch(self.to_physical(np.clip(u, 0.0, 1.0)))
+        t_eval = time.perf_counter() - te
+        if tell:
+            self.es.tell(sols, cost.tolist())
+        i = int(np.argmin(cost))
+        if cost[i] < self.best_cost:
+            self.best_cost, self.best_x = float(cost[i]), u[i].copy()
+            self.best_info = {k: _scalar(v[i]) for k, v in info.items()}
+        if not tell:  # random_best: the mean starts at the best random design
+            self._new_strategy(u[i])
+        self.pop_x, self.pop_cost = u, cost
+        self.evaluations += u.shape[0]
+        self.nonfinite += nbad
+        self.iteration += 1
+        self.initialized = True
+        return self._finish_iteration(info, t0, t_eval)
+
+    def _finish_iteration(self, info: dict, t0: float, t_eval: float) -> IterationState:
+        feas = float(np.mean(info["feasible"].astype(bool))) if "feasible" in info else None
+        dt = time.perf_counter() - t0
+        self.wall_s += dt
+        sigma = float(self.es.sigma) if self.es is not None else float(self.options.sigma0)
+        rec = dict(
+            iteration=self.iteration, evaluations=self.evaluations, best_cost=self.best_cost,
+            pso_best_cost=self.best_cost, ga_best_cost=math.inf,
+            mean_cost=float(np.mean(self.pop_cost)), median_cost=float(np.median(self.pop_cost)),
+            feasible_share=feas, nonfinite=self.nonfinite, challengers_active=False,
+            wall_s=self.wall_s, eval_wall_s=t_eval,
+            sigma=sigma, popsize=int(self.pop_x.shape[0]), restarts=self.restarts_done,
+        )
+        if "lambda" in self.best_info:
+            rec["best_lambda"] = self.best_info["lambda"]
+        self.history.append(rec)
+        empty = np.zeros((0, self.d))
+        st = IterationState(
+            iteration=self.iteration, evaluations=self.evaluations,
+            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
+            best_info=dict(self.best_info), pso_best_cost=self.best_cost, ga_best_cost=math.inf,
+            mean_cost=rec["mean_cost"], median_cost=rec["median_cost"], feasible_share=feas,
+            nonfinite=self.nonfinite, pso_x_scaled=self.pop_x.copy(), pso_x=self.to_physical(self.pop_x),
+            pso_cost=self.pop_cost.copy(), ga_x_scaled=empty, ga_x=empty.copy(), ga_cost=np.full(0, math.inf),
+            challengers_active=False, challenger_x=None, pso_stall=0, ga_stall=0,
+            wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
+        )
+        self._last_state = st
+        return st
+
+    @property
+    def state(self) -> IterationState | None:
+        """The last iteration's state (None before the first step)."""
+        return self._last_state
+
+    def result(self, status: str = "finished") -> OptimizeResult:
+        if not self.initialized:
+            raise ValueError("no result yet: the optimiser has not run an iteration")
+        return OptimizeResult(
+            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
+            best_info=dict(self.best_info), history=[dict(h) for h in self.history],
+            evaluations=self.evaluations, wall_s=self.wall_s, status=status,
+            iterations=self.iteration, nonfinite=self.nonfinite,
+        )
+
+    def run(self, iterations: int, callback: Callable[[IterationState], Any] | None = None,
+            stop: threading.Event | None = None, checkpoint_path: str | os.PathLike | None = None,
+            checkpoint_every: int = 10) -> OptimizeResult:
+        """Run ``iterations`` more iterations after iteration 0 (as :meth:`model.psoga.PSOGA.run`):
+        ``callback(state)`` after each (returning True stops), ``stop`` event, checkpoints
+        every ``checkpoint_every`` iterations and at the end."""
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
+            raise ValueError(f"iterations = {iterations!r} is not allowed; need an integer >= 0")
+        if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every = {checkpoint_every!r} is not allowed; need an integer >= 1")
+        status = "finished"
+        saved_at = None
+        target = (self.iteration if self.initialized else 0) + int(iterations)
+        while not self.initialized or self.iteration < target:
+            st = self.step()
+            ret = callback(st) if callback is not None else None
+            request = isinstance(ret, (bool, np.bool_)) and bool(ret)
+            if checkpoint_path is not None and st.iteration % checkpoint_every == 0:
+                self.save_checkpoint(checkpoint_path)
+                saved_at = st.iteration
+            if request or (stop is not None and stop.is_set()):
+                status = "stopped"
+                break
+        if checkpoint_path is not None and saved_at != self.iteration:
+            self.save_checkpoint(checkpoint_path)
+        return self.result(status)
+
+    # ---------------------------------------------------------------- checkpoints
+    _STATE = ("seed", "d", "lower", "upper", "popsize", "restarts_done", "initialized", "iteration",
+              "evaluations", "nonfinite", "wall_s", "history", "best_x", "best_cost", "best_info",
+              "pop_x", "pop_cost", "es")
+
+    def save_checkpoint(self, path: str | os.PathLike) -> Path:
+        """Pickle the complete state (the ``cma.CMAEvolutionStrategy`` object, both
+        generators, counters, bests, history) atomically: temporary file, fsync, os.replace.
+        Only load checkpoints you wrote: unpickling runs code."""
+        if not self.initialized:
+            raise ValueError("nothing to checkpoint: the optimiser has not run an iteration")
+        path = Path(path)
+        data = dict(format=CHECKPOINT_FORMAT, options=self.options.to_dict(),
+                    rs=self._rs, rng=self.rng.bit_generator.state,
+                    **{k: getattr(self, k) for k in self._STATE})
+        folder = path.parent if str(path.parent) else Path(".")
+        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def from_checkpoint(cls, path: str | os.PathLike, problem: Problem,
+                        evaluator: Callable[[np.ndarray], Any] | None = None) -> "CMAES":
+        """Rebuild an optimiser from :meth:`save_checkpoint`; it continues bitwise identically."""
+        path = Path(path)
+        if not path.exists():
+            raise ValueError(f"checkpoint path = {str(path)!r} does not exist")
+        if not is_cmaes_checkpoint(path):
+            raise ValueError(f"checkpoint path = {str(path)!r} is not a CMA-ES checkpoint (a PSOGA .npz?)")
+        with open(path, "rb") as f:
+            data = pickle.load(f)
+        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"checkpoint format = {data.get('format') if isinstance(data, dict) else None!r}; "
+                             f"expected {CHECKPOINT_FORMAT!r}")
+        self = cls(problem, CMAESOptions.from_dict(data["options"]), seed=data["seed"], evaluator=evaluator)
+        if not (np.array_equal(self.lower, data["lower"]) and np.array_equal(self.upper, data["upper"])):
+            raise ValueError(f"problem bounds (lower = {self.lower}, upper = {self.upper}) differ from the "
+                             f"checkpoint's (lower = {data['lower']}, upper = {data['upper']})")
+        for k in cls._STATE:
+            setattr(self, k, data[k])
+        self._rs = data["rs"]  # the object the loaded strategy's randn is bound to
+        if self.es is not None and getattr(self.es.opts["randn"], "__self__", None) is not self._rs:
+            raise ValueError(f"checkpoint path = {str(path)!r}: its CMA-ES sampler is not bound to its "
+                             "generator (written by another version?)")
+        self.rng.bit_generator.state = data["rng"]
+        return self

@@ -1,0 +1,144 @@
+"""CMA-ES option (model/cmaes.py): sphere, determinism, bounds, NaN, resume, CLI."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from explorer import cli
+from model.cmaes import CMAES, CMAESOptions, is_cmaes_checkpoint
+from model.design import Design
+from model.evaluate import AscentProblem, evaluate
+from model.psoga import IterationState
+from model.study import run_optimization
+
+
+class Sphere:
+    """Shifted sphere in a box that is not the unit box; optimum at 0.7 in every variable."""
+
+    lower = np.full(5, -2.0)
+    upper = np.full(5, 3.0)
+    infeasible_cost = 1.0e3
+
+    def __init__(self, nan_share: float = 0.0):
+        self.nan_share = nan_share
+        self.calls = 0
+        self.seen = []
+
+    def evaluate(self, x):
+        self.calls += 1
+        self.seen.append(x.copy())
+        c = np.sum((x - 0.7) ** 2, axis=1)
+        if self.nan_share:
+            c = np.where(x[:, 0] > 3.0 - 5.0 * self.nan_share, np.nan, c)  # a NaN region
+        return c
+
+
+def _run(problem, seed=3, iterations=40, **opt):
+    o = CMAESOptions(**{"popsize": 16, **opt})
+    return CMAES(problem, o, seed=seed).run(iterations)
+
+
+def test_sphere_improves_and_history_format():
+    p = Sphere()
+    r = _run(p, iterations=60)
+    first = r.history[0]["best_cost"]
+    assert r.best_cost < 1e-6 < first  # from a random start (cost ~ 1) to the optimum
+    np.testing.assert_allclose(r.best_x, 0.7, atol=2e-3)
+    assert r.evaluations == 16 * 61 == sum(h["popsize"] for h in r.history)
+    assert [h["iteration"] for h in r.history] == list(range(61))
+    assert all(b <= a for a, b in zip([h["best_cost"] for h in r.history], [h["best_cost"] for h in r.history][1:]))
+    assert {"best_cost", "pso_best_cost", "ga_best_cost", "mean_cost", "median_cost", "feasible_share",
+            "nonfinite", "wall_s", "eval_wall_s", "sigma"} <= set(r.history[-1])
+    assert p.calls == 61  # one evaluator call per iteration
+
+
+def test_same_seed_same_run_and_global_numpy_state_untouched():
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    a, b = _run(Sphere(), seed=5), _run(Sphere(), seed=5)
+    c = _run(Sphere(), seed=6)
+    assert np.array_equal(np.random.get_state()[1], before)
+    assert a.best_cost == b.best_cost and np.array_equal(a.best_x, b.best_x)
+    assert [h["best_cost"] for h in a.history] == [h["best_cost"] for h in b.history]
+    assert a.best_cost != c.best_cost
+
+
+def test_bounds_respected():
+    p = Sphere()
+    p.lower, p.upper = np.full(5, 1.0), np.full(5, 3.0)  # optimum 0.7 outside: on the lower bound
+    r = _run(p, iterations=30, sigma0=1.0)
+    x = np.concatenate(p.seen)
+    assert np.all(x >= 1.0) and np.all(x <= 3.0)
+    np.testing.assert_allclose(r.best_x, 1.0, atol=1e-2)
+
+
+def test_nan_costs_replaced_by_infeasible_cost():
+    p = Sphere(nan_share=0.3)
+    opt = CMAES(p, CMAESOptions(popsize=16, x0="center", sigma0=0.5), seed=1)
+    st = opt.step()
+    assert isinstance(st, IterationState)
+    r = opt.run(20)
+    assert r.nonfinite > 0
+    assert np.all(np.isfinite(st.pso_cost)) and np.any(st.pso_cost == 1.0e3)
+    assert r.best_cost < 1e-2  # the NaN region does not break the search
+    assert st.ga_x.shape == (0, 5) and st.challenger_x is None and not st.challengers_active
+
+
+def test_resume_is_bitwise(tmp_path):
+    ck = tmp_path / "c.pkl"
+    full = _run(Sphere(), seed=2, iterations=25)
+    a = CMAES(Sphere(), CMAESOptions(popsize=16), seed=2)
+    a.run(10, checkpoint_path=ck)
+    assert is_cmaes_checkpoint(ck)
+    b = CMAES.from_checkpoint(ck, Sphere())
+    assert b.iteration == 10
+    r = b.run(15)
+    assert r.best_cost == full.best_cost and np.array_equal(r.best_x, full.best_x)
+    assert [h["best_cost"] for h in r.history] == [h["best_cost"] for h in full.history]
+
+
+def test_bad_options_name_the_field():
+    with pytest.raises(ValueError, match="popsize"):
+        CMAESOptions(popsize=2)
+    with pytest.raises(ValueError, match="sigma0"):
+        CMAESOptions(sigma0=0.0)
+    with pytest.raises(ValueError, match="x0"):
+        CMAESOptions(x0="middle")
+    with pytest.raises(ValueError, match="bogus"):
+        CMAESOptions.from_dict({"bogus": 1})
+
+
+def test_real_problem_and_study_resume(tmp_path):
+    """AscentProblem, via run_optimization: resumed run equals the uninterrupted one."""
+    kw = dict(particles=12, seed=4, algorithm="cmaes")
+    full = run_optimization("lox-wax", iterations=4, **kw)
+    ck = tmp_path / "ck.pkl"
+    part = run_optimization("lox-wax", iterations=2, checkpoint=ck, **kw)
+    assert part["iterations"] == 2
+    res = run_optimization("lox-wax", iterations=4, resume=ck)  # algorithm found from the file
+    assert res["settings"]["algorithm"] == "cmaes" and res["settings"]["particles"] == 12
+    assert res["best_cost"] == full["best_cost"] and res["design"] == full["design"]
+    assert full["evaluations"] == 12 * 5
+    with pytest.raises(ValueError, match="algorithm"):
+        run_optimization("lox-wax", iterations=4, resume=ck, algorithm="psoga")
+
+
+def test_cli_cmaes_writes_valid_result(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = cli.main(["optimize", "--propellant", "lox-wax", "--algorithm", "cmaes", "--particles", "16",
+                   "--iterations", "3", "--seed", "2", "--quiet", "--set", "sigma0=0.2", "--out", str(out)])
+    assert rc == 0
+    r = json.loads((out / "result.json").read_text())
+    assert r["settings"]["algorithm"] == "cmaes"
+    assert r["settings"]["options"]["sigma0"] == 0.2 and r["settings"]["options"]["popsize"] == 16
+    assert r["evaluations"] == 16 * 4 and len(r["history"]) == 4
+    d = Design.from_dict(r["design"])
+    ev = evaluate(d.to_array()[None, :], "lox-wax")
+    np.testing.assert_allclose(ev.cost[0], r["best_cost"], rtol=1e-9)
+    assert float(ev.lam[0]) == pytest.approx(r["lambda"], rel=1e-12)
+    # a PSOGA-only option with --algorithm cmaes is refused, naming it
+    rc = cli.main(["optimize", "--propellant", "lox-wax", "--algorithm", "cmaes", "--particles", "16",
+                   "--iterations", "1", "--set", "inertia=0.5", "--out", str(tmp_path / "b")])
+    assert rc == 2 and "inertia" in capsys.readouterr().err
