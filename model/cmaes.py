@@ -279,13 +279,17 @@ class CMAES:
         dt = time.perf_counter() - t0
         self.wall_s += dt
         sigma = float(self.es.sigma) if self.es is not None else float(self.options.sigma0)
+        # pycma's sigma alone is not the step (it trades scale with C; on our problem it
+        # grows to 1e5 while C shrinks): the per-variable standard deviations are
+        stds = np.asarray(self.es.stds, float) if self.es is not None else np.full(self.d, sigma)
         rec = dict(
             iteration=self.iteration, evaluations=self.evaluations, best_cost=self.best_cost,
             pso_best_cost=self.best_cost, ga_best_cost=math.inf,
             mean_cost=float(np.mean(self.pop_cost)), median_cost=float(np.median(self.pop_cost)),
             feasible_share=feas, nonfinite=self.nonfinite, challengers_active=False,
             wall_s=self.wall_s, eval_wall_s=t_eval,
-            sigma=sigma, popsize=int(self.pop_x.shape[0]), restarts=self.restarts_done,
+            sigma=sigma, std_min=float(stds.min()), std_max=float(stds.max()),
+            popsize=int(self.pop_x.shape[0]), restarts=self.restarts_done,
         )
         if "lambda" in self.best_info:
             rec["best_lambda"] = self.best_info["lambda"]
