@@ -21,7 +21,7 @@ from pathlib import Path
 from explorer.backend_cli import add_backend_arguments, evaluator_from_args
 from model.evaluate import AscentProblem
 from model.propellants import PROPELLANTS
-from model.cmaes import CMAESOptions, is_cmaes_checkpoint
+from model.cmaes import CMAESOptions, budget_iterations, cmaes_checkpoint_popsize, is_cmaes_checkpoint
 from model.psoga import PSOGAOptions
 from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, sensitivity,
                          write_json_atomic)
@@ -89,10 +89,11 @@ def add_parser(sub) -> None:
                    help="optimiser: psoga (default, the paper's Sec. 4.1) or cmaes (CMA-ES via pycma; "
                         "better optima on our model, docs/optimizer.md); --set applies to its options")
     p.add_argument("--particles", type=_int_at_least(4), default=None,
-                   help=f"population N, PSO + GA, or CMA-ES designs per generation (default "
-                        f"{DEFAULT_PARTICLES}; the paper used 10,000)")
+                   help=f"population N, PSO + GA (default {DEFAULT_PARTICLES}; the paper used 10,000), "
+                        f"or CMA-ES designs per generation (default {CMAESOptions().popsize})")
     p.add_argument("--iterations", type=_int_at_least(0), default=None,
-                   help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS})")
+                   help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS}; CMA-ES: "
+                        f"the same evaluation budget, {DEFAULT_PARTICLES} x {DEFAULT_ITERATIONS + 1} / population - 1)")
     p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed of the optimiser (default 0)")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default out/<utc>_<propellant>_s<seed>/); must not hold a result.json")
@@ -223,12 +224,15 @@ def _utc_stamp() -> str:
     return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def _options_from_args(args, particles: int) -> PSOGAOptions | CMAESOptions:
-    """The chosen algorithm's options: defaults, population ``particles``, then --set."""
+def _options_from_args(args, particles: int | None) -> PSOGAOptions | CMAESOptions:
+    """The chosen algorithm's options: defaults, population ``particles`` (None: that
+    algorithm's default), then --set."""
     if (getattr(args, "algorithm", None) or "psoga") == "cmaes":
-        cls, d = CMAESOptions, CMAESOptions(popsize=particles).to_dict()
+        cls = CMAESOptions
+        d = CMAESOptions(**({} if particles is None else {"popsize": particles})).to_dict()
     else:
-        cls, d = PSOGAOptions, PSOGAOptions(particles=particles).to_dict()
+        cls = PSOGAOptions
+        d = PSOGAOptions(particles=DEFAULT_PARTICLES if particles is None else particles).to_dict()
     for k, _ in args.set_options:
         if k not in d:
             raise ValueError(f"--set {k}: not a {cls.__name__} field (another algorithm's option?); "
@@ -299,17 +303,23 @@ def run(args) -> int:
         seed_for_name = "resumed"
         options = None
     else:
-        options = _options_from_args(args, args.particles if args.particles is not None else DEFAULT_PARTICLES)
+        options = _options_from_args(args, args.particles)
         seed_for_name = f"s{args.seed if args.seed is not None else 0}"
-    iterations = args.iterations if args.iterations is not None else DEFAULT_ITERATIONS
-    out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
-    out.mkdir(parents=True, exist_ok=True)
     if args.resume is not None:
         algorithm = "cmaes" if is_cmaes_checkpoint(args.resume) else "psoga"
         if args.algorithm is not None and args.algorithm != algorithm:
             raise ValueError(f"--algorithm {args.algorithm}: the checkpoint {args.resume!r} is a {algorithm} one")
     else:
         algorithm = args.algorithm or "psoga"
+    if args.iterations is not None:
+        iterations = args.iterations
+    elif algorithm == "cmaes":  # the PSOGA default's evaluation budget, whatever the population
+        popsize = options.popsize if options is not None else cmaes_checkpoint_popsize(args.resume)
+        iterations = budget_iterations(popsize, DEFAULT_PARTICLES * (DEFAULT_ITERATIONS + 1))
+    else:
+        iterations = DEFAULT_ITERATIONS
+    out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
+    out.mkdir(parents=True, exist_ok=True)
     ckpt_name = "checkpoint.pkl" if algorithm == "cmaes" else "checkpoint.npz"  # CMA-ES: a pickle
     checkpoint = out / ckpt_name if (args.checkpoint_every or args.resume) else None
 

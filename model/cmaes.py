@@ -48,7 +48,8 @@ import numpy as np
 
 from .psoga import DEFAULT_NAN_COST, IterationState, OptimizeResult, Problem, _scalar
 
-__all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "is_cmaes_checkpoint"]
+__all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "budget_iterations", "cmaes_checkpoint_popsize",
+           "is_cmaes_checkpoint"]
 
 #: Version tag written into every checkpoint (bumped on incompatible changes).
 CHECKPOINT_FORMAT = "cmaes-checkpoint-1"
@@ -60,10 +61,13 @@ _X0_MODES = ("random_best", "center")
 class CMAESOptions:
     """Every tunable of the CMA-ES runner (reasons in docs/optimizer.md, "CMA-ES option").
 
-    popsize : lambda, designs per generation. Default 2000 = PSOGA's default N, so that
-        ``--iterations`` means the same budget; pycma's own default (4 + 3 ln d = 12 for
-        d = 16) is far too small for a 400,000-evaluation budget on this multimodal
-        problem, and pygmo's cmaes with a population of 2000 is what beat PSOGA.
+    popsize : lambda, designs per generation. Default 1000, chosen by a measurement at
+        PSOGA's default budget (402,000 evaluations, LOX/Wax, seeds 0 and 1; docs/
+        reproduction.md, "CMA-ES option"): lambda 0.4786 / 0.4786 at popsize 500, 0.4785 /
+        0.4775 at 1000, 0.4729 / 0.4742 at 2000, 0.4575 / 0.4561 at 4000. 1000 is within
+        0.2 % of 500 with twice the batch size (better for parallel backends) and half the
+        iterations (pycma overhead). pycma's own default (4 + 3 ln d = 12 for d = 16) is
+        far too small for this multimodal problem.
     sigma0 : initial step size in unit-box widths.
     x0 : "random_best" (iteration 0 evaluates popsize uniform random designs; the mean
         starts at the best) or "center" (mean 0.5 in every variable; iteration 0 is then
@@ -78,7 +82,7 @@ class CMAESOptions:
         if defined, else 1e6.
     """
 
-    popsize: int = 2000
+    popsize: int = 1000
     sigma0: float = 0.3
     x0: str = "random_best"
     restarts: int = 0
@@ -121,6 +125,22 @@ def is_cmaes_checkpoint(path: str | os.PathLike) -> bool:
     """True if ``path`` starts like a pickle (a CMA-ES checkpoint), False for PSOGA's .npz (zip)."""
     with open(path, "rb") as f:
         return f.read(1) == b"\x80"
+
+
+def budget_iterations(popsize: int, evaluations: int) -> int:
+    """Iterations K after iteration 0 such that ``popsize * (K + 1)`` is closest to
+    ``evaluations`` (at least 0): the same budget with another population."""
+    if isinstance(popsize, bool) or not isinstance(popsize, (int, np.integer)) or popsize < 1:
+        raise ValueError(f"popsize = {popsize!r} is not allowed; need an integer >= 1")
+    return max(0, int(round(evaluations / popsize)) - 1)
+
+
+def cmaes_checkpoint_popsize(path: str | os.PathLike) -> int:
+    """The initial population (``options.popsize``) recorded in a CMA-ES checkpoint."""
+    if not is_cmaes_checkpoint(path):
+        raise ValueError(f"checkpoint path = {str(path)!r} is not a CMA-ES checkpoint")
+    with open(path, "rb") as f:
+        return int(pickle.load(f)["options"]["popsize"])
 
 
 class CMAES:

@@ -303,7 +303,7 @@ def _make_cmaes(problem, particles, seed, cmaes_options, resume, iterations, eva
                              f"({opt.iteration}); give the total iteration count")
         return opt
     if cmaes_options is None:
-        cmaes_options = CMAESOptions(popsize=particles if particles is not None else DEFAULT_PARTICLES)
+        cmaes_options = CMAESOptions() if particles is None else CMAESOptions(popsize=particles)
     elif particles is not None and particles != cmaes_options.popsize:
         raise ValueError(f"particles = {particles} differs from cmaes_options.popsize = {cmaes_options.popsize}")
     seed = _check_int("seed", 0 if seed is None else seed, 0)

@@ -142,3 +142,16 @@ def test_cli_cmaes_writes_valid_result(tmp_path, capsys):
     rc = cli.main(["optimize", "--propellant", "lox-wax", "--algorithm", "cmaes", "--particles", "16",
                    "--iterations", "1", "--set", "inertia=0.5", "--out", str(tmp_path / "b")])
     assert rc == 2 and "inertia" in capsys.readouterr().err
+
+
+def test_budget_iterations_and_checkpoint_popsize(tmp_path):
+    from model.cmaes import budget_iterations, cmaes_checkpoint_popsize
+
+    assert budget_iterations(2000, 2000 * 201) == 200  # PSOGA's default budget
+    assert budget_iterations(1000, 2000 * 201) == 401
+    assert budget_iterations(500, 2000 * 201) == 803
+    with pytest.raises(ValueError, match="popsize"):
+        budget_iterations(0, 100)
+    ck = tmp_path / "c.pkl"
+    CMAES(Sphere(), CMAESOptions(popsize=9), seed=0).run(1, checkpoint_path=ck)
+    assert cmaes_checkpoint_popsize(ck) == 9
