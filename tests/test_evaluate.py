@@ -169,15 +169,16 @@ def test_cli_evaluate_json_keys(capsys, tmp_path):
 def test_designs_meeting_tolerances_respect_the_ideal_delta_v_bound(prop):
     """SPEC-NOTES: no design that reaches the orbit can need less than the impulsive
     Hohmann-like bound (1721.6 m/s). Checked on the shipped optimum and on every design
-    around it (0.02 % perturbations) that meets the terminal tolerances."""
+    around it (0.005 % perturbations: the long-coast optima sit in a thin feasible sliver)
+    that meets the terminal tolerances."""
     bound = M.ideal_dv()
     assert bound == pytest.approx(1721.6, abs=0.05)
     base = get_preset(f"ours-{prop}").to_array()
     lo, hi = DESIGN_SPACE.bounds(prop)
-    X = np.clip(base * (1 + 2e-4 * np.random.default_rng(1).standard_normal((2000, 16))), lo, hi)
+    X = np.clip(base * (1 + 5e-5 * np.random.default_rng(1).standard_normal((2000, 16))), lo, hi)
     X[0] = base
     ev = evaluate(X, prop)
     assert ev.meets_tolerances[0]
     ok = ev.meets_tolerances
-    assert ok.sum() >= 20
+    assert ok.sum() >= 100
     assert np.all(ev.flight.dv_prop[ok] > bound)
