@@ -37,7 +37,6 @@ import math
 import os
 import pickle
 import tempfile
-import threading
 import time
 import warnings
 from dataclasses import asdict, dataclass, fields
@@ -46,7 +45,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .psoga import DEFAULT_NAN_COST, IterationState, OptimizeResult, Problem, _scalar
+from .psoga import DEFAULT_NAN_COST, IterationState, Problem, _scalar
+from .stepper import SteppingOptimizer
 
 __all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "budget_iterations", "cmaes_checkpoint_popsize",
            "is_cmaes_checkpoint"]
@@ -143,7 +143,7 @@ def cmaes_checkpoint_popsize(path: str | os.PathLike) -> int:
         return int(pickle.load(f)["options"]["popsize"])
 
 
-class CMAES:
+class CMAES(SteppingOptimizer):
     """CMA-ES (pycma ask/tell) on a :class:`model.psoga.Problem`, PSOGA-compatible interface.
 
     Parameters
@@ -327,48 +327,6 @@ class CMAES:
         )
         self._last_state = st
         return st
-
-    @property
-    def state(self) -> IterationState | None:
-        """The last iteration's state (None before the first step)."""
-        return self._last_state
-
-    def result(self, status: str = "finished") -> OptimizeResult:
-        if not self.initialized:
-            raise ValueError("no result yet: the optimiser has not run an iteration")
-        return OptimizeResult(
-            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), history=[dict(h) for h in self.history],
-            evaluations=self.evaluations, wall_s=self.wall_s, status=status,
-            iterations=self.iteration, nonfinite=self.nonfinite,
-        )
-
-    def run(self, iterations: int, callback: Callable[[IterationState], Any] | None = None,
-            stop: threading.Event | None = None, checkpoint_path: str | os.PathLike | None = None,
-            checkpoint_every: int = 10) -> OptimizeResult:
-        """Run ``iterations`` more iterations after iteration 0 (as :meth:`model.psoga.PSOGA.run`):
-        ``callback(state)`` after each (returning True stops), ``stop`` event, checkpoints
-        every ``checkpoint_every`` iterations and at the end."""
-        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
-            raise ValueError(f"iterations = {iterations!r} is not allowed; need an integer >= 0")
-        if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1:
-            raise ValueError(f"checkpoint_every = {checkpoint_every!r} is not allowed; need an integer >= 1")
-        status = "finished"
-        saved_at = None
-        target = (self.iteration if self.initialized else 0) + int(iterations)
-        while not self.initialized or self.iteration < target:
-            st = self.step()
-            ret = callback(st) if callback is not None else None
-            request = isinstance(ret, (bool, np.bool_)) and bool(ret)
-            if checkpoint_path is not None and st.iteration % checkpoint_every == 0:
-                self.save_checkpoint(checkpoint_path)
-                saved_at = st.iteration
-            if request or (stop is not None and stop.is_set()):
-                status = "stopped"
-                break
-        if checkpoint_path is not None and saved_at != self.iteration:
-            self.save_checkpoint(checkpoint_path)
-        return self.result(status)
 
     # ---------------------------------------------------------------- checkpoints
     _STATE = ("seed", "d", "lower", "upper", "popsize", "restarts_done", "initialized", "iteration",

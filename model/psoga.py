@@ -30,13 +30,14 @@ import json
 import math
 import os
 import tempfile
-import threading
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
+
+from .stepper import SteppingOptimizer
 
 __all__ = [
     "EvalResult",
@@ -351,7 +352,7 @@ def _scalar(v):
 # --------------------------------------------------------------------------------------
 # The optimiser
 # --------------------------------------------------------------------------------------
-class PSOGA:
+class PSOGA(SteppingOptimizer):
     """Hybrid PSO + GA minimiser (paper Sec. 4.1).
 
     Parameters
@@ -803,54 +804,6 @@ class PSOGA:
         )
         self._last_state = st
         return st
-
-    @property
-    def state(self) -> IterationState | None:
-        """The last iteration's state (None before the first step)."""
-        return self._last_state
-
-    def result(self, status: str = "finished") -> OptimizeResult:
-        if not self.initialized:
-            raise ValueError("no result yet: the optimiser has not run an iteration")
-        return OptimizeResult(
-            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), history=[dict(h) for h in self.history],
-            evaluations=self.evaluations, wall_s=self.wall_s, status=status,
-            iterations=self.iteration, nonfinite=self.nonfinite,
-        )
-
-    # ---------------------------------------------------------------- run loop
-    def run(self, iterations: int, callback: Callable[[IterationState], Any] | None = None,
-            stop: threading.Event | None = None, checkpoint_path: str | os.PathLike | None = None,
-            checkpoint_every: int = 10) -> OptimizeResult:
-        """Run ``iterations`` more update iterations (after iteration 0, if not done yet).
-
-        ``callback(state)`` is called after every iteration, including iteration 0; if it
-        returns True (a bool; other truthy values are ignored), or ``stop`` is set, the run ends after the current iteration with
-        status "stopped". With ``checkpoint_path``, a checkpoint is written every
-        ``checkpoint_every`` iterations and when the run ends.
-        """
-        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
-            raise ValueError(f"iterations = {iterations!r} is not allowed; need an integer >= 0")
-        if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1:
-            raise ValueError(f"checkpoint_every = {checkpoint_every!r} is not allowed; need an integer >= 1")
-        status = "finished"
-        saved_at = None
-        target = (self.iteration if self.initialized else 0) + int(iterations)
-        while not self.initialized or self.iteration < target:
-            st = self.step()
-            ret = callback(st) if callback is not None else None
-            # only a real boolean True stops: a lambda that returns e.g. a tuple must not
-            request = isinstance(ret, (bool, np.bool_)) and bool(ret)
-            if checkpoint_path is not None and st.iteration % checkpoint_every == 0:
-                self.save_checkpoint(checkpoint_path)
-                saved_at = st.iteration
-            if request or (stop is not None and stop.is_set()):
-                status = "stopped"
-                break
-        if checkpoint_path is not None and saved_at != self.iteration:
-            self.save_checkpoint(checkpoint_path)
-        return self.result(status)
 
     # ---------------------------------------------------------------- checkpoints
     _ARRAYS = ("pso_x", "pso_v", "pso_cost", "pbest_x", "pbest_cost", "ga_genes", "ga_x",

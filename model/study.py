@@ -14,7 +14,6 @@ import math
 import os
 import tempfile
 import threading
-import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
@@ -241,24 +240,17 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
         seed = _check_int("seed", 0 if seed is None else seed, 0)
         opt = PSOGA(problem, options, seed=seed, evaluator=evaluator)
 
-    status = "finished"
-    saved_at = None
-    while not opt.initialized or opt.iteration < iterations:
-        st = opt.step()
+    def each_iteration(st):
         _augment(opt, st)
         request = False
-        for cb in cbs:
+        for cb in cbs:  # every callback sees every state, even after one asks to stop
             ret = cb(st)
             request |= isinstance(ret, (bool, np.bool_)) and bool(ret)
-        if checkpoint is not None and st.iteration % checkpoint_every == 0:
-            opt.save_checkpoint(checkpoint)
-            saved_at = st.iteration
-        if request or (stop is not None and stop.is_set()):
-            status = "stopped"
-            break
-    if checkpoint is not None and saved_at != opt.iteration:
-        opt.save_checkpoint(checkpoint)
-    res = opt.result(status)
+        return request
+
+    done = opt.iteration if opt.initialized else 0
+    res = opt.run(max(0, iterations - done), callback=each_iteration, stop=stop, checkpoint_path=checkpoint,
+                  checkpoint_every=checkpoint_every)
 
     ev = evaluate(res.best_x[None, :], propellant, mission)
     report = ev.report(0)
@@ -283,7 +275,7 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
         wall_s=float(res.wall_s),
         evaluations=int(res.evaluations),
         nonfinite=int(res.nonfinite),
-        status=status,
+        status=res.status,
     )
 
 
