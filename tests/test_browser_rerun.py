@@ -98,6 +98,9 @@ def test_rerun_web_viewer_opens_recorded_session(browser, recorded):
     assert not [e for e in errors if "panic" in e.lower()], errors
 
 
+N_IT = 30  # long enough (a few seconds) for the page to show intermediate iterations
+
+
 def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
     from explorer.app import ExplorerApp
     from explorer.optimise_panel import install_optimise_panel
@@ -106,7 +109,7 @@ def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
     panels = []
     app.add_optimise_hook(lambda s: panels.append(
         __import__("explorer.optimise_panel", fromlist=["optimise_hook"]).optimise_hook(
-            s, sessions_dir=tmp_path, default_particles=200, default_iterations=6, live_viewer=True)))
+            s, sessions_dir=tmp_path, default_particles=400, default_iterations=N_IT, live_viewer=True)))
     ARTIFACTS.mkdir(exist_ok=True)
     try:
         page = browser.new_page(viewport={"width": 1600, "height": 1000})
@@ -117,15 +120,17 @@ def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
         start = page.get_by_role("button", name="Start")
         start.wait_for(timeout=60_000)
         start.click()
-        # the readout reads "iteration k/6, best lambda ..." and k grows while the run goes on
+        # the readout reads "iteration k/N, best lambda ..." and k grows while the run goes on;
+        # the final "finished after N iterations" counts as the last state seen
         seen = set()
         t_end = time.monotonic() + 120
         while time.monotonic() < t_end:
             txt = page.inner_text("body")
-            m = re.search(r"iteration (\d+)/6", txt)
+            m = re.search(rf"iteration (\d+)/{N_IT}", txt)
             if m:
                 seen.add(int(m.group(1)))
-            if re.search(r"finished after 6 iterations", txt):
+            if f"finished after {N_IT} iterations" in txt:
+                seen.add(N_IT)
                 break
             page.wait_for_timeout(100)
         page.screenshot(path=str(ARTIFACTS / "explorer_optimise.png"), timeout=60_000)
@@ -136,7 +141,7 @@ def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
             p.close()
         app.stop()
     assert len(seen) >= 2, f"progress readout did not move: saw {sorted(seen)}"
-    assert "finished after 6 iterations" in body
+    assert f"finished after {N_IT} iterations" in body
     assert "open the live rerun viewer" in body
     assert panels and panels[0].result["status"] == "finished"
     assert all(p.live is None or not p.live.running for p in panels)
