@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 import os
 import pickle
-import tempfile
 import time
 import warnings
 from dataclasses import asdict, dataclass, fields
@@ -46,6 +45,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .psoga import DEFAULT_NAN_COST, IterationState, Problem, _scalar
+from .atomic import atomic_write
 from .stepper import SteppingOptimizer
 
 __all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "budget_iterations", "cmaes_checkpoint_popsize",
@@ -343,19 +343,7 @@ class CMAES(SteppingOptimizer):
         data = dict(format=CHECKPOINT_FORMAT, options=self.options.to_dict(),
                     rs=self._rs, rng=self.rng.bit_generator.state,
                     **{k: getattr(self, k) for k in self._STATE})
-        folder = path.parent if str(path.parent) else Path(".")
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=folder)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return atomic_write(path, lambda f: pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL))
 
     @classmethod
     def from_checkpoint(cls, path: str | os.PathLike, problem: Problem,

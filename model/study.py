@@ -12,13 +12,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from .atomic import atomic_write
 from .design import Design
 from .evaluate import AscentProblem, evaluate
 from .mission import DEFAULT_MISSION, Mission
@@ -70,22 +70,11 @@ def _check_int(name: str, v, lo: int) -> int:
 def write_json_atomic(path: str | os.PathLike, obj: Any) -> Path:
     """Write ``obj`` as JSON to a temporary file in the same folder, fsync, ``os.replace``:
     a reader never sees a half-written file. Non-finite floats are written as null."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(_sanitize(obj), f, indent=1, allow_nan=False, default=_json_default)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    def write(f):
+        json.dump(_sanitize(obj), f, indent=1, allow_nan=False, default=_json_default)
+        f.write("\n")
+
+    return atomic_write(path, write, binary=False)
 
 
 def _sanitize(v):
@@ -384,11 +373,7 @@ def write_sensitivity_csv(path: str | os.PathLike, data: dict) -> Path:
                                      r["curve_best_cost"], r["curve_best_lambda"]):
             lam_s = "" if lam is None else f"{lam:.10g}"
             lines.append(f"{r['particles']},{r['seed']},{it},{ev},{w:.4f},{c:.10g},{lam_s}")
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(tmp, path)
-    return path
+    return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"), binary=False)
 
 
 def plot_sensitivity(path: str | os.PathLike, data: dict) -> Path:
