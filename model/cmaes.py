@@ -38,15 +38,15 @@ import os
 import pickle
 import time
 import warnings
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable
 
 import numpy as np
 
 from .psoga import DEFAULT_NAN_COST, IterationState, Problem, _scalar
 from .atomic import atomic_write
-from .stepper import SteppingOptimizer
+from .stepper import OptionsMixin, SteppingOptimizer
 
 __all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "budget_iterations", "cmaes_checkpoint_popsize",
            "is_cmaes_checkpoint"]
@@ -58,7 +58,7 @@ _X0_MODES = ("random_best", "center")
 
 
 @dataclass(frozen=True)
-class CMAESOptions:
+class CMAESOptions(OptionsMixin):
     """Every tunable of the CMA-ES runner (reasons in docs/optimizer.md, "CMA-ES option").
 
     popsize : lambda, designs per generation. Default 1000, chosen by a measurement at
@@ -109,16 +109,6 @@ class CMAESOptions:
         if self.nan_cost is not None and not (isinstance(self.nan_cost, (int, float)) and math.isfinite(self.nan_cost)):
             bad("nan_cost", "need None or a finite number")
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "CMAESOptions":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown CMAESOptions field(s) {unknown}; known: {', '.join(sorted(known))}")
-        return cls(**dict(d))
 
 
 def is_cmaes_checkpoint(path: str | os.PathLike) -> bool:

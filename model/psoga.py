@@ -30,14 +30,14 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
 from .atomic import atomic_write
-from .stepper import SteppingOptimizer
+from .stepper import OptionsMixin, SteppingOptimizer
 
 __all__ = [
     "EvalResult",
@@ -107,7 +107,7 @@ _CROSSOVERS = ("single_point", "two_point", "uniform")
 
 
 @dataclass(frozen=True)
-class PSOGAOptions:
+class PSOGAOptions(OptionsMixin):
     """Every tunable of PSOGA. Paper values are marked (Sec. 4.1); the rest are choices
     the paper leaves open (reasons in docs/optimizer.md).
 
@@ -243,16 +243,6 @@ class PSOGAOptions:
         if self.nan_cost is not None and not math.isfinite(self.nan_cost):
             bad("nan_cost", "need None or a finite number")
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "PSOGAOptions":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown PSOGAOptions field(s) {unknown}; known: {', '.join(sorted(known))}")
-        return cls(**dict(d))
 
 
 def _round_count(share: float, n: int) -> int:

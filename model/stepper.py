@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import os
 import threading
-from typing import Any, Callable
+from dataclasses import asdict, fields
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -18,6 +19,36 @@ def _check_count(name: str, value, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} = {value!r} is not allowed; need an integer >= {minimum}")
     return int(value)
+
+
+class OptionsMixin:
+    """``to_dict`` / ``from_dict`` for the optimisers' frozen option dataclasses; an unknown
+    field is a ValueError naming it and the known ones."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping):
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; known: {', '.join(sorted(known))}")
+        return cls(**dict(d))
+
+
+def check_resumed(opt, *, size_name: str, size, given_size, options, seed, iterations) -> None:
+    """A resumed optimiser must agree with what the caller also passed (None = not given)."""
+    if given_size is not None and given_size != size:
+        raise ValueError(f"particles = {given_size} differs from the checkpoint's {size_name} ({size}); "
+                         f"omit it when resuming")
+    if options is not None and options != opt.options:
+        raise ValueError("options differ from the checkpoint's; omit them when resuming")
+    if seed is not None and seed != opt.seed:
+        raise ValueError(f"seed = {seed} differs from the checkpoint's ({opt.seed}); omit it when resuming")
+    if opt.iteration > iterations:
+        raise ValueError(f"iterations = {iterations} is below the checkpoint's iteration "
+                         f"({opt.iteration}); give the total iteration count")
 
 
 class SteppingOptimizer:

@@ -25,6 +25,7 @@ from .mission import DEFAULT_MISSION, Mission
 from .propellants import PROPELLANTS
 from .cmaes import CMAES, CMAESOptions, is_cmaes_checkpoint
 from .psoga import PSOGA, IterationState, PSOGAOptions
+from .stepper import _check_count, check_resumed
 
 __all__ = [
     "DEFAULT_PARTICLES",
@@ -61,10 +62,6 @@ def _check_propellant(propellant: str) -> None:
         raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
 
 
-def _check_int(name: str, v, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name} = {v!r} is not allowed; need an integer >= {lo}")
-    return int(v)
 
 
 def write_json_atomic(path: str | os.PathLike, obj: Any) -> Path:
@@ -190,8 +187,8 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     ``evaluations``, ``nonfinite``, ``status`` ("finished" | "stopped").
     """
     _check_propellant(propellant)
-    iterations = _check_int("iterations", iterations, 0)
-    checkpoint_every = _check_int("checkpoint_every", checkpoint_every, 1)
+    iterations = _check_count("iterations", iterations, 0)
+    checkpoint_every = _check_count("checkpoint_every", checkpoint_every, 1)
     problem = AscentProblem(propellant, mission)
     cbs = ([callback] if callback is not None else []) + list(callbacks)
     if algorithm is not None and algorithm not in ALGORITHMS:
@@ -211,22 +208,14 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
         raise ValueError("cmaes_options given with algorithm = 'psoga'; use options")
     elif resume is not None:
         opt = PSOGA.from_checkpoint(resume, problem, evaluator=evaluator)
-        if particles is not None and particles != opt.options.particles:
-            raise ValueError(f"particles = {particles} differs from the checkpoint's "
-                             f"({opt.options.particles}); omit it when resuming")
-        if options is not None and options != opt.options:
-            raise ValueError("options differ from the checkpoint's; omit them when resuming")
-        if seed is not None and seed != opt.seed:
-            raise ValueError(f"seed = {seed} differs from the checkpoint's ({opt.seed}); omit it when resuming")
-        if opt.iteration > iterations:
-            raise ValueError(f"iterations = {iterations} is below the checkpoint's iteration "
-                             f"({opt.iteration}); give the total iteration count")
+        check_resumed(opt, size_name="particles", size=opt.options.particles, given_size=particles, options=options,
+                      seed=seed, iterations=iterations)
     else:
         if options is None:
             options = default_options(particles if particles is not None else DEFAULT_PARTICLES)
         elif particles is not None and particles != options.particles:
             raise ValueError(f"particles = {particles} differs from options.particles = {options.particles}")
-        seed = _check_int("seed", 0 if seed is None else seed, 0)
+        seed = _check_count("seed", 0 if seed is None else seed, 0)
         opt = PSOGA(problem, options, seed=seed, evaluator=evaluator)
 
     def each_iteration(st):
@@ -272,22 +261,14 @@ def _make_cmaes(problem, particles, seed, cmaes_options, resume, iterations, eva
     """The CMA-ES optimiser of :func:`run_optimization`: new, or resumed from a checkpoint."""
     if resume is not None:
         opt = CMAES.from_checkpoint(resume, problem, evaluator=evaluator)
-        if particles is not None and particles != opt.options.popsize:
-            raise ValueError(f"particles = {particles} differs from the checkpoint's popsize "
-                             f"({opt.options.popsize}); omit it when resuming")
-        if cmaes_options is not None and cmaes_options != opt.options:
-            raise ValueError("cmaes_options differ from the checkpoint's; omit them when resuming")
-        if seed is not None and seed != opt.seed:
-            raise ValueError(f"seed = {seed} differs from the checkpoint's ({opt.seed}); omit it when resuming")
-        if opt.iteration > iterations:
-            raise ValueError(f"iterations = {iterations} is below the checkpoint's iteration "
-                             f"({opt.iteration}); give the total iteration count")
+        check_resumed(opt, size_name="popsize", size=opt.options.popsize, given_size=particles,
+                      options=cmaes_options, seed=seed, iterations=iterations)
         return opt
     if cmaes_options is None:
         cmaes_options = CMAESOptions() if particles is None else CMAESOptions(popsize=particles)
     elif particles is not None and particles != cmaes_options.popsize:
         raise ValueError(f"particles = {particles} differs from cmaes_options.popsize = {cmaes_options.popsize}")
-    seed = _check_int("seed", 0 if seed is None else seed, 0)
+    seed = _check_count("seed", 0 if seed is None else seed, 0)
     return CMAES(problem, cmaes_options, seed=seed, evaluator=evaluator)
 
 
