@@ -44,7 +44,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .psoga import DEFAULT_NAN_COST, IterationState, Problem, _scalar
+from .psoga import IterationState, Problem, _scalar
 from .atomic import atomic_write
 from .stepper import OptionsMixin, SteppingOptimizer
 
@@ -148,26 +148,11 @@ class CMAES(SteppingOptimizer):
 
     def __init__(self, problem: Problem, options: CMAESOptions | None = None, seed: int = 0,
                  evaluator: Callable[[np.ndarray], Any] | None = None):
-        self.problem = problem
         self.options = options if options is not None else CMAESOptions()
         if not isinstance(self.options, CMAESOptions):
             raise ValueError(f"options = {self.options!r} is not a CMAESOptions")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed = {seed!r} is not allowed; need an integer >= 0")
-        self.seed = int(seed)
-        lo = np.asarray(problem.lower, dtype=float).reshape(-1)
-        hi = np.asarray(problem.upper, dtype=float).reshape(-1)
-        if lo.shape != hi.shape or lo.size < 2:
-            raise ValueError(f"problem.lower (shape {lo.shape}) and problem.upper (shape {hi.shape}) "
-                             "must be of equal shape (d,) with d >= 2 (pycma needs d >= 2)")
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
-            raise ValueError(f"problem bounds must be finite with upper >= lower; got lower = {lo}, upper = {hi}")
-        self.lower, self.upper = lo, hi
-        self.d = lo.size
-        self._evaluator = evaluator if evaluator is not None else problem.evaluate
         o = self.options
-        self.nan_cost = float(o.nan_cost) if o.nan_cost is not None else \
-            float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+        self._setup(problem, seed, evaluator, o.nan_cost, min_dims=2)  # pycma needs d >= 2
 
         self.rng = np.random.Generator(np.random.PCG64(self.seed))
         self._rs = np.random.RandomState(self.seed)  # pycma's sampling generator (module doc)

@@ -360,25 +360,10 @@ class PSOGA(SteppingOptimizer):
 
     def __init__(self, problem: Problem, options: PSOGAOptions | None = None, seed: int = 0,
                  evaluator: Callable[[np.ndarray], Any] | None = None):
-        self.problem = problem
         self.options = options if options is not None else PSOGAOptions()
         if not isinstance(self.options, PSOGAOptions):
             raise ValueError(f"options = {self.options!r} is not a PSOGAOptions")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed = {seed!r} is not allowed; need an integer >= 0")
-        self.seed = int(seed)
-        lo = np.asarray(problem.lower, dtype=float).reshape(-1)
-        hi = np.asarray(problem.upper, dtype=float).reshape(-1)
-        if lo.shape != hi.shape or lo.size == 0:
-            raise ValueError(f"problem.lower (shape {lo.shape}) and problem.upper (shape {hi.shape}) "
-                             "must be non-empty and of equal shape (d,)")
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
-            raise ValueError(f"problem bounds must be finite with upper >= lower; got lower = {lo}, upper = {hi}")
-        self.lower, self.upper = lo, hi
-        self.d = lo.size
-        if evaluator is None:
-            evaluator = problem.evaluate
-        self._evaluator = evaluator
+        self._setup(problem, seed, evaluator, self.options.nan_cost)
 
         o = self.options
         self.sizes = subgroup_sizes(o.particles, o)
@@ -393,10 +378,6 @@ class PSOGA(SteppingOptimizer):
         self.redraw_prob = o.challenger_redraw_prob if o.challenger_redraw_prob is not None else 1.0 / self.d
         self._bit_weights = 2.0 ** np.arange(o.bits_per_variable - 1, -1, -1)  # MSB first
         self._levels = float(2 ** o.bits_per_variable - 1)
-        if o.nan_cost is not None:
-            self.nan_cost = float(o.nan_cost)
-        else:
-            self.nan_cost = float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
 
         self.rng = np.random.Generator(np.random.PCG64(self.seed))
         self.initialized = False

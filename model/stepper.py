@@ -54,6 +54,26 @@ def check_resumed(opt, *, size_name: str, size, given_size, options, seed, itera
 class SteppingOptimizer:
     _last_state = None
 
+    def _setup(self, problem, seed, evaluator, nan_cost, min_dims: int = 1) -> None:
+        """Checks and state common to the optimisers: seed, box bounds, evaluator, the
+        finite cost that replaces non-finite ones (option, else problem.infeasible_cost)."""
+        from .psoga import DEFAULT_NAN_COST
+
+        self.problem = problem
+        self.seed = _check_count("seed", seed, 0)
+        lo = np.asarray(problem.lower, dtype=float).reshape(-1)
+        hi = np.asarray(problem.upper, dtype=float).reshape(-1)
+        if lo.shape != hi.shape or lo.size < min_dims:
+            raise ValueError(f"problem.lower (shape {lo.shape}) and problem.upper (shape {hi.shape}) "
+                             f"must be of equal shape (d,) with d >= {min_dims}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
+            raise ValueError(f"problem bounds must be finite with upper >= lower; got lower = {lo}, upper = {hi}")
+        self.lower, self.upper = lo, hi
+        self.d = lo.size
+        self._evaluator = evaluator if evaluator is not None else problem.evaluate
+        self.nan_cost = float(nan_cost) if nan_cost is not None else \
+            float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+
     @property
     def state(self):
         """The last iteration's state (None before the first step)."""
