@@ -1,54 +1,49 @@
 """Generate the NASA-CEA propellant tables c*(p_c, O/F) and gamma(p_c, O/F) (Eqs. 6-7).
 
-Run ``python -m model.cea_tables [--out DIR] [--propellant NAME]``. For every pair in
-:data:`model.propellants.PROPELLANTS` this writes ``assets/cea_<name>.npz`` in the
-format :class:`model.propellants.CEATable` loads:
+Run ``python -m model.cea_tables [--propellant NAME|FILE] [--out DIR]`` to write the
+table of every shipped pair (``assets/propellants/<name>.toml`` ->
+``assets/cea_<name>.npz``), ``--check`` to regenerate them in a temporary folder and
+compare every array bitwise with the shipped files, ``--trials`` for the peak-Isp
+trials of docs/propellants.md. User pairs get their tables on first use through
+:func:`model.propellants.load_table`, which calls :func:`generate_table`.
 
-``p_c_Pa`` (n_p,), ``of`` (n_of,), ``cstar_m_s`` (n_p, n_of), ``gamma`` (n_p, n_of)
-and ``meta`` (a JSON string: cea version, reactants with enthalpies and sources,
-the physics configuration, the grid). Two further arrays, ``alt_cstar_frozen_m_s``
-and ``alt_gamma_s_eq``, hold the other readings of Sec. 2.3 (c* of a composition
-frozen at the chamber; equilibrium isentropic exponent gamma_s) so the trials of
-docs/propellants.md can be repeated from the shipped files; CEATable ignores them.
+A table file holds ``p_c_Pa`` (n_p,), ``of`` (n_of,), ``cstar_m_s`` (n_p, n_of),
+``gamma`` (n_p, n_of) and ``meta`` (a JSON string: cea version, the propellant file's
+CEA key, reactants with enthalpies and sources, the reading, the grid). Two further
+arrays, ``alt_cstar_frozen_m_s`` and ``alt_gamma_s_eq``, hold the other readings of
+Sec. 2.3 (c* of a composition frozen at the chamber; equilibrium isentropic exponent
+gamma_s) so the trials can be repeated from the shipped files; CEATable ignores them.
 
-Physics (one configuration for both pairs, see docs/propellants.md):
+Physics, read from the propellant file's ``[cea]`` section (docs/propellants.md):
 
 * chamber: adiabatic equilibrium at p_c (infinite-area combustor, ``iac=True``) from
   the reactants' enthalpy at their stated temperatures;
-* c*: CEA's characteristic velocity of that rocket solution (:data:`CSTAR_MODE`);
-* gamma: the frozen ratio of specific heats cp_fr/cv_fr of the chamber mixture
-  (:data:`GAMMA_MODE`), i.e. the exponent of an expansion frozen at the chamber
-  composition, used in C_F of Eq. 8.
+* c* (``cstar``): CEA's characteristic velocity of that rocket solution
+  ("equilibrium") or of the composition frozen at the chamber ("frozen_chamber");
+* gamma (``gamma``): the frozen ratio of specific heats cp_fr/cv_fr of the chamber
+  mixture ("frozen_chamber"), i.e. the exponent of an expansion frozen at the chamber
+  composition, used in C_F of Eq. 8, or CEA's gamma_s ("equilibrium_gamma_s").
 
-This module needs the ``cea`` package (NASA Glenn, PyPI) only when generating; the
-model itself reads the shipped .npz files.
+This module needs the ``cea`` package (NASA Glenn, PyPI) only when generating or
+checking; the model itself reads the .npz files.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import ASSETS_DIR
-from .propellants import PROPELLANTS, get_propellant
+from . import propellant_file as pf
+from .atomic import atomic_write
 
-#: Which c* goes into ``cstar_m_s``: "equilibrium" (CEA rocket problem, equilibrium
-#: throat) or "frozen_chamber" (CEA with n_frz=1).
-CSTAR_MODE = "equilibrium"
-#: Which gamma goes into ``gamma``: "frozen_chamber" (cp_fr/cv_fr at the chamber) or
-#: "equilibrium_gamma_s" (CEA's isentropic exponent gamma_s at the chamber).
-GAMMA_MODE = "frozen_chamber"
-
-
-#: Default grids (see docs/propellants.md for why). Pressure log-spaced [Pa].
-DEFAULT_GRID = {
-    "lox-wax": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 40.0, "n_of": 200},
-    "h2o2-hdpe": {"p_min_Pa": 0.2e5, "p_max_Pa": 100e5, "n_p": 40, "of_min": 0.3, "of_max": 140.0, "n_of": 230},
-}
+#: Tolerance of the check of a file's computed O/F_st against CEA's own formulas.
+OF_ST_CEA_TOL = 2e-3
 
 
 def of_grid(of_min: float, of_max: float, n_of: int) -> np.ndarray:
@@ -57,10 +52,16 @@ def of_grid(of_min: float, of_max: float, n_of: int) -> np.ndarray:
     return np.geomspace(of_min, of_max, n_of)
 
 
+def p_grid(p_min_Pa: float, p_max_Pa: float, n_p: int) -> np.ndarray:
+    """Chamber pressures [Pa], geometric."""
+    return np.geomspace(p_min_Pa, p_max_Pa, n_p)
+
+
 def _reactant(cea, spec: dict):
-    """A ``cea`` reactant from one entry of ``Propellant.cea``: a library name, or a
-    custom :class:`cea.Reactant` when the entry carries a formula and enthalpy."""
-    if "formula" in spec:
+    """A ``cea`` reactant from one reactant entry of a propellant file: a library
+    species by name, or a custom :class:`cea.Reactant` when it carries an enthalpy
+    (then its formula and enthalpy units too)."""
+    if "enthalpy" in spec:
         return cea.Reactant(
             name=spec["name"],
             formula=dict(spec["formula"]),
@@ -69,6 +70,50 @@ def _reactant(cea, spec: dict):
             temperature=float(spec["temperature"]),
         )
     return spec["name"]
+
+
+def _entries(config: dict):
+    """(key, entry) for every reactant, fuel first, in file order."""
+    return [(f"cea.{role}[{i}]", e) for role in pf.ROLES for i, e in enumerate(config[role])]
+
+
+def check_reactants(spec: dict, path: str | None = None) -> None:
+    """The checks of a propellant file that need CEA: every species exists in CEA's
+    thermo library (or is a valid custom reactant), a condensed species' temperature is
+    inside its range, and a computed O/F_st agrees with CEA's own formulas. Raises
+    :class:`model.propellant_file.PropellantFileError` naming the key."""
+    import cea
+
+    config = spec["cea"]
+    for key, e in _entries(config):
+        try:
+            cea.Mixture([_reactant(cea, e)])
+        except (RuntimeError, ValueError) as err:
+            if "enthalpy" in e:
+                raise pf.PropellantFileError(f"{key}.formula", e["formula"],
+                                             f"elements CEA knows ({err})", path) from None
+            raise pf.PropellantFileError(
+                f"{key}.name", e["name"],
+                "a species of CEA's thermo library (e.g. 'O2(L)', 'O2', 'H2O2(L)', '(CH2)x(cr)', 'N2O', "
+                "'Paraffin'; names are case-sensitive), or a custom reactant with formula, enthalpy and "
+                "enthalpy_units", path) from None
+        if "enthalpy" not in e:
+            try:
+                lo, hi = cea.Reactant(e["name"]).get_valid_temperature_range()
+            except ValueError:  # gas-phase species: CEA's range check does not apply
+                continue
+            if not (lo <= e["temperature"] <= hi):
+                raise pf.PropellantFileError(f"{key}.temperature", e["temperature"],
+                                             f"CEA's {e['name']} is valid for {lo:g}-{hi:g} K", path)
+    if spec["stoichiometry"]["of_st"] == "computed":
+        prob = _Problem(config)
+        of_cea = float(prob.reac.chem_eq_ratio_to_of_ratio(prob.ox_w, prob.fuel_w, 1.0))
+        ours = spec["stoichiometry"]["of_st_value"]
+        if abs(ours / of_cea - 1.0) > OF_ST_CEA_TOL:
+            raise pf.PropellantFileError(
+                "stoichiometry.of_st", "computed",
+                f"the formulas give O/F_st = {ours:.4g} but CEA's own species give {of_cea:.4g}: a `formula` "
+                "does not describe its CEA species (fix it, or give of_st as a number)", path)
 
 
 class _Problem:
@@ -133,85 +178,114 @@ class _Problem:
         return r
 
 
-def _select(r: dict) -> tuple[float, float]:
-    cstar = r["cstar_eq"] if CSTAR_MODE == "equilibrium" else r["cstar_frz"]
-    gamma = r["gamma_fr"] if GAMMA_MODE == "frozen_chamber" else r["gamma_s_eq"]
+def _select(r: dict, cstar_mode: str, gamma_mode: str) -> tuple[float, float]:
+    cstar = r["cstar_eq"] if cstar_mode == "equilibrium" else r["cstar_frz"]
+    gamma = r["gamma_fr"] if gamma_mode == "frozen_chamber" else r["gamma_s_eq"]
     return cstar, gamma
 
 
-def generate(name: str, grid: dict | None = None, out_dir=None, quiet: bool = False) -> Path:
-    """Run CEA over the grid of propellant ``name`` and write ``cea_<name>.npz``.
+def compute_rows(spec: dict, rows=None) -> dict:
+    """CEA over the grid of a propellant file (or only the pressure rows ``rows``).
 
-    Raises RuntimeError listing the states where CEA did not converge (the grid must
-    then be narrowed; docs/propellants.md gives the fuel-rich limit).
+    Returns the table arrays (``p_c_Pa``, ``of``, ``cstar_m_s``, ``gamma``,
+    ``alt_cstar_frozen_m_s``, ``alt_gamma_s_eq``) and ``failed``, the (p_c, O/F)
+    states where the solve the reading needs did not converge.
     """
-    import cea
-
-    prop = get_propellant(name)
-    if not prop.cea:
-        raise ValueError(f"propellant = {name!r} has no CEA configuration (Propellant.cea is empty)")
-    grid = dict(DEFAULT_GRID[prop.name] if grid is None else grid)
-    p = np.geomspace(grid["p_min_Pa"], grid["p_max_Pa"], int(grid["n_p"]))
-    of = of_grid(grid["of_min"], grid["of_max"], int(grid["n_of"]))
-    prob = _Problem(prop.cea)
-    shape = (p.size, of.size)
+    g = spec["grid"]
+    p = p_grid(g["p_min_Pa"], g["p_max_Pa"], int(g["n_p"]))
+    of = of_grid(g["of_min"], g["of_max"], int(g["n_of"]))
+    idx = range(p.size) if rows is None else [int(i) % p.size for i in rows]
+    cstar_mode, gamma_mode = spec["cea"]["cstar"], spec["cea"]["gamma"]
+    prob = _Problem(spec["cea"])
+    shape = (len(idx), of.size)
     cstar, gamma = np.empty(shape), np.empty(shape)
     cstar_frz, gamma_s = np.empty(shape), np.empty(shape)
     failed = []
-    t0 = time.perf_counter()
-    for i, pc in enumerate(p):
+    for k, i in enumerate(idx):
+        pc = p[i]
         for j, x in enumerate(of):
             r = prob.point(pc, x)
-            # The chosen configuration needs the equilibrium solve (chamber state and
-            # c*); the frozen solve only feeds the alternative c* array.
-            needed_ok = r["ok_eq"] and (CSTAR_MODE == "equilibrium" or r["ok_frz"])
+            # Equilibrium c* needs only the equilibrium solve; frozen c* needs the frozen
+            # one too (it only feeds the alternative array otherwise).
+            needed_ok = r["ok_eq"] and (cstar_mode == "equilibrium" or r["ok_frz"])
             if not needed_ok:
-                failed.append((pc, x))
-            cstar[i, j], gamma[i, j] = _select(r)
-            cstar_frz[i, j] = r["cstar_frz"] if r["ok_frz"] else np.nan
-            gamma_s[i, j] = r["gamma_s_eq"]
-    if failed:
-        head = ", ".join(f"(p_c={a / 1e5:.3g} bar, O/F={b:.3g})" for a, b in failed[:8])
-        raise RuntimeError(f"CEA did not converge at {len(failed)} grid states for {name}: {head} ...")
-    h = prob.enthalpies()
+                failed.append((float(pc), float(x)))
+            cstar[k, j], gamma[k, j] = _select(r, cstar_mode, gamma_mode)
+            cstar_frz[k, j] = r["cstar_frz"] if r["ok_frz"] else np.nan
+            gamma_s[k, j] = r["gamma_s_eq"]
+    return {"p_c_Pa": p if rows is None else p[list(idx)], "of": of, "cstar_m_s": cstar, "gamma": gamma,
+            "alt_cstar_frozen_m_s": cstar_frz, "alt_gamma_s_eq": gamma_s, "failed": failed,
+            "problem": prob}
+
+
+def generate_table(spec: dict, path, quiet: bool = False, source_path: str | None = None) -> Path:
+    """Run CEA over the grid of the propellant file ``spec`` (a normalised dict of
+    :mod:`model.propellant_file`) and write the table to ``path`` (atomically).
+
+    Raises :class:`model.propellant_file.PropellantFileError` naming the grid when
+    CEA does not converge somewhere (docs/propellants.md gives the fuel-rich limit),
+    rather than writing a table with holes.
+    """
+    import cea
+
+    check_reactants(spec, source_path)
+    t0 = time.perf_counter()
+    res = compute_rows(spec)
+    if res["failed"]:
+        f = res["failed"]
+        head = ", ".join(f"(p_c={a / 1e5:.3g} bar, O/F={b:.3g})" for a, b in f[:8])
+        g = spec["grid"]
+        raise pf.PropellantFileError(
+            "grid", {k: g[k] for k in ("p_min_Pa", "p_max_Pa", "of_min", "of_max")},
+            f"CEA did not converge at {len(f)} grid states of {spec['name']}: {head}{' ...' if len(f) > 8 else ''}; "
+            "narrow the grid (usually a higher of_min or p_min_Pa at the fuel-rich end)", source_path)
+    h = res["problem"].enthalpies()
     reactants = []
-    for k, spec in enumerate(prop.cea["fuel"] + prop.cea["oxidizer"]):
-        entry = {key: v for key, v in spec.items()}
-        entry["role"] = "fuel" if k < len(prop.cea["fuel"]) else "oxidizer"
+    for k, (key, e) in enumerate(_entries(spec["cea"])):
+        entry = dict(e)
+        entry["role"] = key.split(".")[1].split("[")[0]
         entry["h_at_T_J_per_kg"] = h[k]
         reactants.append(entry)
+    g = spec["grid"]
     meta = {
-        "propellant": prop.name,
+        "propellant": spec["name"],
+        "cea_key": pf.cea_key(spec),
         "cea_version": cea.__version__,
         "reactants": reactants,
         "chamber": "adiabatic equilibrium, infinite-area combustor (iac=True), hc from reactant enthalpies",
-        "cstar": CSTAR_MODE,
+        "cstar": spec["cea"]["cstar"],
         "cstar_note": "equilibrium: CEA rocket c* (equilibrium throat); frozen_chamber: CEA n_frz=1",
-        "gamma": GAMMA_MODE,
+        "gamma": spec["cea"]["gamma"],
         "gamma_note": "frozen_chamber: cp_fr/cv_fr of the chamber mixture; alt_gamma_s_eq: CEA gamma_s at chamber",
         "frozen_point": "chamber (n_frz=1) for alt_cstar_frozen_m_s; gamma frozen at chamber composition",
-        "alt_cstar_frozen_nan": int(np.isnan(cstar_frz).sum()),
+        "alt_cstar_frozen_nan": int(np.isnan(res["alt_cstar_frozen_m_s"]).sum()),
         "alt_note": "alt_cstar_frozen_m_s is NaN where CEA's frozen solve fails (fuel-rich, condensed carbon)",
-        "grid": {**{k: float(v) for k, v in grid.items()}, "p_spacing": "geometric", "of_spacing": "geometric"},
+        "grid": {**{k: float(g[k]) for k in ("p_min_Pa", "p_max_Pa", "n_p", "of_min", "of_max", "n_of")},
+                 "p_spacing": "geometric", "of_spacing": "geometric"},
         "generation_s": round(time.perf_counter() - t0, 2),
     }
-    out_dir = Path(ASSETS_DIR if out_dir is None else out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"cea_{prop.name}.npz"
-    np.savez_compressed(
-        path,
-        p_c_Pa=p,
-        of=of,
-        cstar_m_s=cstar,
-        gamma=gamma,
-        alt_cstar_frozen_m_s=cstar_frz,
-        alt_gamma_s_eq=gamma_s,
-        meta=np.array(json.dumps(meta)),
-    )
+    arrays = {k: res[k] for k in ("p_c_Pa", "of", "cstar_m_s", "gamma", "alt_cstar_frozen_m_s", "alt_gamma_s_eq")}
+    path = Path(path)
+    atomic_write(path, lambda f: np.savez_compressed(f, **arrays, meta=np.array(json.dumps(meta))))
     if not quiet:
+        p, of = arrays["p_c_Pa"], arrays["of"]
         print(f"{path}: {p.size} x {of.size} states in {meta['generation_s']} s "
               f"(p_c {p[0] / 1e5:.3g}-{p[-1] / 1e5:.3g} bar, O/F {of[0]:.3g}-{of[-1]:.3g})")
     return path
+
+
+#: Arrays a regenerated table must reproduce bitwise (``--check``).
+TABLE_ARRAYS = ("p_c_Pa", "of", "cstar_m_s", "gamma", "alt_cstar_frozen_m_s", "alt_gamma_s_eq")
+
+
+def compare_tables(path_a, path_b) -> dict:
+    """{array: True if bitwise equal (NaNs at the same places)} for two table files."""
+    out = {}
+    with np.load(path_a, allow_pickle=False) as a, np.load(path_b, allow_pickle=False) as b:
+        for k in TABLE_ARRAYS:
+            x, y = a[k], b[k]
+            out[k] = bool(x.shape == y.shape and x.dtype == y.dtype and x.tobytes() == y.tobytes())
+    return out
 
 
 # -- trials of Sec. 2.3's peak Isp (docs/propellants.md) -----------------------------
@@ -225,6 +299,24 @@ TRIAL_ROWS = {
     "CEA Isp_vac, frozen at chamber": ("isp_vac_frz", None),
     "CEA Isp_vac, equilibrium": ("isp_vac_eq", None),
 }
+#: The reading key of a propellant file -> the (c*, gamma) keys of :meth:`_Problem.point`.
+READING_KEYS = {("equilibrium", "frozen_chamber"): ("cstar_eq", "gamma_fr"),
+                ("equilibrium", "equilibrium_gamma_s"): ("cstar_eq", "gamma_s_eq"),
+                ("frozen_chamber", "frozen_chamber"): ("cstar_frz", "gamma_fr"),
+                ("frozen_chamber", "equilibrium_gamma_s"): ("cstar_frz", "gamma_s_eq")}
+
+
+def direct_isp(config: dict, p_c_Pa: float, of, eps: float, cstar_mode: str = "equilibrium",
+               gamma_mode: str = "frozen_chamber") -> np.ndarray:
+    """Vacuum Isp [s] straight from CEA (no table) at ``p_c_Pa`` and each O/F in ``of``:
+    Isp = c* C_F(gamma, eps)/g0 (Eq. 8) with the file's reading."""
+    from .constants import G0
+    from .nozzle import thrust_coefficient
+
+    ck, gk = READING_KEYS[(cstar_mode, gamma_mode)]
+    prob = _Problem(config)
+    rows = [prob.point(p_c_Pa, float(x)) for x in np.atleast_1d(of)]
+    return np.array([r[ck] * thrust_coefficient(eps, r[gk]) / G0 for r in rows])
 
 
 def trial_peak_isp(config: dict, of_lo: float, of_hi: float, p_c_Pa: float = 5e5,
@@ -259,10 +351,20 @@ def _variant(base: dict, **changes) -> dict:
     return cfg
 
 
+def shipped_specs() -> dict:
+    """{name: normalised dict} of every shipped propellant file."""
+    out = {}
+    for path in pf.shipped_files():
+        spec = pf.load(path)
+        out[spec["name"]] = spec
+    return out
+
+
 def trial_configs() -> dict:
     """The reactant variants of the trials: label -> (config, of_lo, of_hi)."""
-    lox = get_propellant("lox-wax").cea
-    pero = get_propellant("h2o2-hdpe").cea
+    specs = shipped_specs()
+    lox = specs["lox-wax"]["cea"]
+    pero = specs["h2o2-hdpe"]["cea"]
     lib_paraffin = [{"name": "Paraffin", "temperature": 298.15, "mass_fraction": 1.0}]
 
     def peroxide(w, h2o2="H2O2(L)", water="H2O(L)"):
@@ -293,19 +395,52 @@ def print_trials(p_c_Pa: float = 5e5, eps: float = 30.0) -> None:
         print(f"| {name} | " + " | ".join(f"{res[k][0]:.1f} s @ {res[k][1]:.2f}" for k in labels) + " |")
 
 
+def _selected_specs(which: str | None) -> dict:
+    specs = shipped_specs()
+    if which is None:
+        return specs
+    if which in specs:
+        return {which: specs[which]}
+    if Path(which).is_file():
+        spec = pf.load(which)
+        return {spec["name"]: spec}
+    raise SystemExit(f"--propellant {which!r}: not a shipped pair ({', '.join(specs)}) nor a propellant file")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m model.cea_tables", description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=None, help="output folder (default: assets/)")
-    ap.add_argument("--propellant", default=None, choices=sorted(PROPELLANTS), help="only this pair")
+    ap.add_argument("--propellant", default=None, metavar="NAME|FILE",
+                    help="only this shipped pair, or a propellant file (default: every shipped pair)")
+    ap.add_argument("--check", action="store_true",
+                    help="regenerate in a temporary folder and compare every array bitwise with the shipped "
+                         "table; exit 1 on any difference (writes nothing under assets/)")
     ap.add_argument("--trials", action="store_true",
                     help="print the peak-Isp trials table at 5 bar, eps 30 instead of writing tables")
     args = ap.parse_args(argv)
     if args.trials:
         print_trials()
         return 0
-    names = [args.propellant] if args.propellant else list(PROPELLANTS)
-    for name in names:
-        generate(name, out_dir=args.out)
+    specs = _selected_specs(args.propellant)
+    if args.check:
+        bad = 0
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, spec in specs.items():
+                shipped = ASSETS_DIR / f"cea_{name}.npz"
+                fresh = generate_table(spec, Path(tmp) / f"cea_{name}.npz", quiet=True)
+                res = compare_tables(shipped, fresh)
+                with np.load(shipped, allow_pickle=False) as z:
+                    key_ok = json.loads(str(z["meta"])).get("cea_key") == pf.cea_key(spec)
+                ok = all(res.values()) and key_ok
+                bad += not ok
+                print(f"{name}: {'bitwise identical' if all(res.values()) else 'DIFFERENT'} "
+                      f"({', '.join(k for k, v in res.items() if v)}"
+                      f"{'; differ: ' + ', '.join(k for k, v in res.items() if not v) if not all(res.values()) else ''})"
+                      f"; meta cea_key {'matches' if key_ok else 'DOES NOT match'} the file")
+        return 1 if bad else 0
+    out = Path(ASSETS_DIR if args.out is None else args.out)
+    for name, spec in specs.items():
+        generate_table(spec, out / f"cea_{name}.npz")
     return 0
 
 

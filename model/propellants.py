@@ -1,10 +1,21 @@
 """Propellant pairs (Sec. 2.3, Tables 1-2) and their NASA-CEA tables (Eqs. 6-7).
 
+Every pair is a TOML file (:mod:`model.propellant_file`; docs/propellants.md,
+"Propellant files"): the shipped ones in ``assets/propellants/``, a user's anywhere.
 A :class:`Propellant` holds every number the motor and structure models need for one
-pair; :func:`get_propellant` returns it by command-line name (``lox-wax``,
-``h2o2-hdpe``). :class:`CEATable` loads the shipped table ``assets/cea_<name>.npz``
-(written by ``python -m model.cea_tables``) and interpolates c*(p_c, O/F) and
-gamma(p_c, O/F).
+pair, read from its file.
+
+* :func:`resolve_propellant` (alias :func:`get_propellant`) returns the pair for a
+  registered name (shipped, or registered by
+  :func:`model.propellant_registry.register_propellant`) or for a file path (used in
+  this process only); :func:`list_propellants` names them all; :data:`PROPELLANTS` is
+  a read-only mapping over the same registry (``name in PROPELLANTS``,
+  ``PROPELLANTS[name]``, iteration in listing order).
+* :func:`load_table` returns the pair's :class:`CEATable`: the shipped table
+  ``assets/cea_<name>.npz`` (written by ``python -m model.cea_tables``) for a shipped
+  pair; for a user pair the table in the user cache (:func:`cache_dir`), generated with
+  NASA ``cea`` on first use and keyed by a hash of the file's CEA fields, so an edited
+  file gets a new table.
 
 Interpolation: the paper uses a shape-preserving piecewise cubic in both axes, i.e.
 PCHIP (scipy). Evaluating a 2-D PCHIP for 10^4 states at every integration stage is
@@ -16,19 +27,34 @@ from __future__ import annotations
 
 import functools
 import json
+import math
+import os
+import threading
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from . import ASSETS_DIR
+from . import propellant_file as pf
 
-# Atomic masses [g/mol] (IUPAC 2021 conventional values) for stoichiometry.
-_M_C, _M_H, _M_O = 12.011, 1.008, 15.999
+#: Environment variable naming the user cache folder (tables and registered pairs).
+CACHE_ENV = "LUNAR_ASCENT_CACHE"
+#: Value of :attr:`Propellant.paper_isp_peak_s` for a pair the paper does not treat.
+#: One shared NaN object, so equal pairs compare equal (tuple comparison checks identity).
+NO_PAPER_VALUE = float("nan")
 
 
 @dataclass(frozen=True)
 class Propellant:
-    """Everything pair-specific. SI units unless the name says otherwise."""
+    """Everything pair-specific. SI units unless the name says otherwise.
+
+    Built from a propellant file by :func:`from_spec`; the kernel reads the physical
+    attributes (``n``, ``rho_fu``, ``rho_ox``, ``s_dot0_mm_s``, ``of_st``,
+    ``tank_pressure_factor``, ``R_gas``, ``T_tank``, ``insulated_tank``,
+    ``catalytic_bed``), the rest describes the pair.
+    """
 
     name: str  #: command-line name
     label: str  #: human label
@@ -43,119 +69,257 @@ class Propellant:
     T_tank: float  #: ullage temperature [K] (Eq. 20)
     insulated_tank: bool  #: LOX tank insulation (Eq. 14)
     catalytic_bed: bool  #: H2O2 catalyst bed (Eqs. 18-19)
-    paper_isp_peak_s: float  #: Sec. 2.3 / Fig. 3a peak vacuum Isp at 5 bar, eps 30 [s]
-    cea: dict = field(default_factory=dict, compare=False)  #: CEA reactant configuration
+    paper_isp_peak_s: float  #: Sec. 2.3 / Fig. 3a peak vacuum Isp at 5 bar, eps 30 [s] (NaN: none)
+    cea: dict = field(default_factory=dict, compare=False)  #: CEA reactants {"fuel": [...], "oxidizer": [...]}
+    cstar_mode: str = "equilibrium"  #: c* in the table (propellant_file.CSTAR_MODES)
+    gamma_mode: str = "frozen_chamber"  #: gamma in the table (propellant_file.GAMMA_MODES)
+    paper_pair: str | None = None  #: the paper pair whose Table 4-7 figures apply (presets), if any
+    order: int = 1000  #: position in listings (lower first)
+    description: str = ""
+    cea_key: str = ""  #: hash of the CEA fields (propellant_file.cea_key)
+    shipped: bool = False  #: a pair shipped with its table in assets/
+    source_path: str = field(default="", compare=False)  #: the file it was read from
+    spec: dict = field(default_factory=dict, compare=False, repr=False)  #: the normalised file
+
+    def to_dict(self) -> dict:
+        """The propellant file as a dict (what :func:`model.propellant_file.dumps` writes)."""
+        return pf.to_file_dict(self.spec)
+
+    @property
+    def grid(self) -> dict:
+        """The table grid of the file ([grid] section)."""
+        return dict(self.spec.get("grid", {}))
 
 
-def _of_st_lox_wax() -> float:
-    # C32H66 + 48.5 O2 -> 32 CO2 + 33 H2O
-    m_fuel = 32 * _M_C + 66 * _M_H
-    return 48.5 * 2 * _M_O / m_fuel
+def from_spec(spec: dict, source_path: str = "", shipped: bool = False) -> Propellant:
+    """The :class:`Propellant` of a normalised propellant-file dict."""
+    d, r, f = spec["density"], spec["regression"], spec["feed"]
+    ref = spec.get("reference", {})
+    return Propellant(
+        name=spec["name"],
+        label=spec["label"],
+        rho_ox=d["oxidizer_kg_m3"],
+        rho_fu=d["fuel_kg_m3"],
+        n=r["n"],
+        a_bounds=(r["a_min"], r["a_max"]),
+        s_dot0_mm_s=spec["erosion"]["s_dot0_mm_s"],
+        of_st=spec["stoichiometry"]["of_st_value"],
+        tank_pressure_factor=f["tank_pressure_factor"],
+        R_gas=f["pressurant_R_J_kgK"],
+        T_tank=f["ullage_T_K"],
+        insulated_tank=f["insulated_tank"],
+        catalytic_bed=f["catalytic_bed"],
+        paper_isp_peak_s=ref.get("isp_peak_s", NO_PAPER_VALUE),
+        cea={"fuel": spec["cea"]["fuel"], "oxidizer": spec["cea"]["oxidizer"]},
+        cstar_mode=spec["cea"]["cstar"],
+        gamma_mode=spec["cea"]["gamma"],
+        paper_pair=spec.get("paper_pair"),
+        order=spec.get("order", 1000),
+        description=spec.get("description", ""),
+        cea_key=pf.cea_key(spec),
+        shipped=shipped,
+        source_path=str(source_path),
+        spec=spec,
+    )
 
 
-def _of_st_h2o2_hdpe(h2o2_mass_fraction: float = 0.90) -> float:
-    # C2H4 + 3 O2 -> 2 CO2 + 2 H2O; 90 % peroxide gives 0.5 O2 per H2O2 on decomposition.
-    m_fuel = 2 * _M_C + 4 * _M_H
-    o2_needed = 3 * 2 * _M_O / m_fuel  # kg O2 per kg C2H4
-    o2_per_kg_ox = h2o2_mass_fraction * (_M_O) / (2 * _M_H + 2 * _M_O)  # 0.5 O2 = 1 O atom mass
-    return o2_needed / o2_per_kg_ox
+def load_propellant_file(path) -> Propellant:
+    """Read, check and build the pair of the propellant file at ``path`` (no registration)."""
+    return from_spec(pf.load(path), source_path=str(path))
 
 
-PROPELLANTS: dict[str, Propellant] = {
-    "lox-wax": Propellant(
-        name="lox-wax",
-        label="LOX / paraffin wax",
-        rho_ox=1140.0,
-        rho_fu=900.0,
-        n=0.62,
-        a_bounds=(0.13, 0.3),
-        s_dot0_mm_s=0.1,
-        of_st=_of_st_lox_wax(),
-        tank_pressure_factor=2.5,
-        R_gas=260.0,
-        T_tank=200.0,
-        insulated_tank=True,
-        catalytic_bed=False,
-        paper_isp_peak_s=329.0,
-        cea={
-            "fuel": [
-                {
-                    "name": "C32H66",
-                    "formula": {"C": 32, "H": 66},
-                    "enthalpy": -224.2,
-                    "enthalpy_units": "kcal/mol",
-                    "temperature": 298.15,
-                    "mass_fraction": 1.0,
-                    "source": "paraffin wax as n-dotriacontane C32H66(s), h_f = -224.2 kcal/mol "
-                    "(the value of RocketCEA's paraffin card; SPEC-NOTES.md)",
-                }
-            ],
-            "oxidizer": [
-                {
-                    "name": "O2(L)",
-                    "temperature": 90.17,
-                    "mass_fraction": 1.0,
-                    "source": "CEA thermo.lib O2(L) (NASA Glenn, record g 6/96) at the 90.17 K boiling point",
-                }
-            ],
-        },
-    ),
-    "h2o2-hdpe": Propellant(
-        name="h2o2-hdpe",
-        label="90% H2O2 / HDPE",
-        rho_ox=1400.0,
-        rho_fu=970.0,
-        n=0.5,
-        a_bounds=(0.016, 0.09),
-        s_dot0_mm_s=0.07,
-        of_st=_of_st_h2o2_hdpe(),
-        tank_pressure_factor=3.5,
-        R_gas=124.0,
-        T_tank=650.0,
-        insulated_tank=False,
-        catalytic_bed=True,
-        paper_isp_peak_s=320.0,
-        cea={
-            "fuel": [
-                {
-                    "name": "(CH2)x(cr)",
-                    "temperature": 298.15,
-                    "mass_fraction": 1.0,
-                    "source": "CEA thermo.lib (CH2)x(cr), polyethylene, h_f = -25.6 kJ/mol per CH2 "
-                    "(NASA Glenn, record g 6/96); HDPE = (C2H4)n",
-                }
-            ],
-            "oxidizer": [
-                {
-                    "name": "H2O2(L)",
-                    "temperature": 298.15,
-                    "mass_fraction": 0.90,
-                    "source": "CEA thermo.lib H2O2(L), h_f = -187.8 kJ/mol (Gurvich TPIS 1989)",
-                },
-                {
-                    "name": "H2O(L)",
-                    "temperature": 298.15,
-                    "mass_fraction": 0.10,
-                    "source": "CEA thermo.lib H2O(L), h_f = -285.8 kJ/mol",
-                },
-            ],
-        },
-    ),
-}
+# -- where things live ------------------------------------------------------------
+
+def cache_dir() -> Path:
+    """The user cache folder: ``$LUNAR_ASCENT_CACHE``, else ``$XDG_CACHE_HOME/lunar-ascent``,
+    else ``~/.cache/lunar-ascent``. Holds user tables (``cea/``) and registered pairs
+    (``propellants/``); read at every call so a test or a user can redirect it."""
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "lunar-ascent"
 
 
-def get_propellant(name: str) -> Propellant:
-    """The :class:`Propellant` called ``name``; ValueError listing the allowed names."""
-    if isinstance(name, Propellant):
-        return name
-    try:
-        return PROPELLANTS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"propellant = {name!r} is not known; allowed: {', '.join(PROPELLANTS)}") from None
+def registry_dir() -> Path:
+    """Folder of the registered user pairs: one ``<name>.toml`` copy each."""
+    return cache_dir() / "propellants"
 
 
-def table_path(name: str):
-    return ASSETS_DIR / f"cea_{get_propellant(name).name}.npz"
+def user_tables_dir() -> Path:
+    """Folder of the user pairs' CEA tables, ``cea_<name>-<key>.npz``."""
+    return cache_dir() / "cea"
+
+
+def table_path(propellant) -> Path:
+    """Where the CEA table of ``propellant`` lives (it may not exist yet for a user pair)."""
+    prop = resolve_propellant(propellant)
+    if prop.shipped:
+        return ASSETS_DIR / f"cea_{prop.name}.npz"
+    return user_tables_dir() / f"cea_{prop.name}-{prop.cea_key[:16]}.npz"
+
+
+# -- the registry -----------------------------------------------------------------
+
+_lock = threading.RLock()
+#: Pairs resolved from a file path in this process: name -> Propellant.
+_session: dict[str, Propellant] = {}
+#: Parsed files: path -> ((mtime_ns, size), Propellant), so a file is read once per change.
+_files: dict[str, tuple[tuple[int, int], Propellant]] = {}
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped_cached(folder: str) -> dict[str, Propellant]:
+    out = []
+    for path in pf.shipped_files():
+        prop = from_spec(pf.load(path), source_path=str(path), shipped=True)
+        if prop.name != path.stem:
+            raise pf.PropellantFileError("name", prop.name, f"the shipped file's stem {path.stem!r}", str(path))
+        out.append(prop)
+    return {p.name: p for p in sorted(out, key=lambda p: (p.order, p.name))}
+
+
+def _shipped() -> dict[str, Propellant]:
+    return _shipped_cached(str(pf.shipped_dir()))
+
+
+def _read(path: Path) -> Propellant:
+    st = path.stat()
+    stamp = (st.st_mtime_ns, st.st_size)
+    key = str(path.resolve())
+    with _lock:
+        hit = _files.get(key)
+        if hit is not None and hit[0] == stamp:
+            return hit[1]
+    prop = load_propellant_file(path)
+    with _lock:
+        _files[key] = (stamp, prop)
+    return prop
+
+
+def _registered_names() -> list[str]:
+    d = registry_dir()
+    return sorted(p.stem for p in d.glob("*.toml")) if d.is_dir() else []
+
+
+def _registered(name: str) -> Propellant | None:
+    path = registry_dir() / f"{name}.toml"
+    return _read(path) if path.is_file() else None
+
+
+def _looks_like_path(s: str) -> bool:
+    return s.endswith(".toml") or os.sep in s or (os.altsep is not None and os.altsep in s)
+
+
+def _same_pair(a: Propellant, b: Propellant) -> bool:
+    return a.to_dict() == b.to_dict()
+
+
+def _adopt(prop: Propellant) -> Propellant:
+    """Make a pair read from a path resolvable by its name in this process; refuse a
+    name already used by a different pair."""
+    with _lock:
+        known = _shipped().get(prop.name) or _registered(prop.name)
+        if known is not None:
+            if _same_pair(known, prop):
+                return known
+            raise ValueError(
+                f"propellant file {prop.source_path} names its pair {prop.name!r}, which is already "
+                f"{'a shipped' if known.shipped else 'a registered'} pair ({known.source_path}) with different "
+                "content; give the file its own name = \"...\""
+                + ("" if known.shipped else " or register it again with replace=True"))
+        old = _session.get(prop.name)
+        if old is not None and not _same_pair(old, prop) and \
+                Path(old.source_path).resolve() != Path(prop.source_path).resolve():
+            raise ValueError(
+                f"propellant file {prop.source_path} names its pair {prop.name!r}, which this process already "
+                f"uses for a different file ({old.source_path}); give the file its own name = \"...\"")
+        _session[prop.name] = prop
+        return prop
+
+
+def resolve_propellant(propellant) -> Propellant:
+    """The :class:`Propellant` for ``propellant``: a :class:`Propellant` (returned as
+    is), a registered name (shipped or user-registered), or the path of a propellant
+    file (checked, then usable by its name in this process). ValueError naming the
+    allowed names otherwise; :class:`model.propellant_file.PropellantFileError` (a
+    ValueError) for a bad file."""
+    if isinstance(propellant, Propellant):
+        return propellant
+    if not isinstance(propellant, (str, os.PathLike)):
+        raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(list_propellants())} "
+                         "or the path of a propellant .toml file")
+    s = os.fspath(propellant)
+    shipped = _shipped()
+    if s in shipped:
+        return shipped[s]
+    with _lock:
+        if s in _session:
+            return _session[s]
+    if not _looks_like_path(s):
+        reg = _registered(s) if set(s) <= pf._NAME_CHARS and s else None
+        if reg is not None:
+            return reg
+        raise ValueError(f"propellant = {s!r} is not known; allowed: {', '.join(list_propellants())} "
+                         "or the path of a propellant .toml file")
+    path = Path(s).expanduser()
+    if not path.is_file():
+        raise ValueError(f"propellant = {s!r}: no such propellant file; allowed: a registered name "
+                         f"({', '.join(list_propellants())}) or the path of a propellant .toml file")
+    return _adopt(_read(path))
+
+
+#: Historical name of :func:`resolve_propellant` (every model module calls this one).
+get_propellant = resolve_propellant
+
+
+def list_propellants() -> list[str]:
+    """Every known name: shipped pairs in listing order, then registered user pairs
+    (sorted), then pairs this process read from a path."""
+    names = list(_shipped())
+    names += [n for n in _registered_names() if n not in names]
+    with _lock:
+        names += [n for n in _session if n not in names]
+    return names
+
+
+class _Registry(Mapping):
+    """Read-only mapping name -> :class:`Propellant` over :func:`list_propellants`;
+    ``in`` and ``[]`` also accept a propellant file path (resolved as by
+    :func:`resolve_propellant`)."""
+
+    def __getitem__(self, key) -> Propellant:
+        try:
+            return resolve_propellant(key)
+        except pf.PropellantFileError:
+            raise
+        except ValueError as e:
+            raise KeyError(str(e)) from None
+
+    def __contains__(self, key) -> bool:
+        if isinstance(key, Propellant):
+            return True
+        try:
+            resolve_propellant(key)
+        except pf.PropellantFileError:
+            raise
+        except ValueError:
+            return False
+        return True
+
+    def __iter__(self):
+        return iter(list_propellants())
+
+    def __len__(self) -> int:
+        return len(list_propellants())
+
+    def __repr__(self) -> str:
+        return f"PROPELLANTS({', '.join(self)})"
+
+
+#: Every known pair by name (a live view of the registry; see :class:`_Registry`).
+PROPELLANTS: Mapping[str, Propellant] = _Registry()
 
 
 class CEATable:
@@ -270,12 +434,42 @@ class CEATable:
         return out[0], out[1]
 
 
+
+
 @functools.lru_cache(maxsize=None)
-def load_table(name: str) -> CEATable:
-    """The shipped CEA table of propellant ``name`` (cached)."""
-    path = table_path(name)
-    if not path.exists():
-        raise FileNotFoundError(
-            f"CEA table {path} is missing; regenerate it with `python -m model.cea_tables`"
-        )
+def _table_at(path: str, mtime_ns: int) -> CEATable:
     return CEATable(path)
+
+
+def ensure_table(propellant, quiet: bool = True) -> Path:
+    """The path of the CEA table of ``propellant``, generating it with NASA ``cea`` into
+    the user cache if it is a user pair without one (first use). A shipped pair's table
+    must exist (FileNotFoundError says how to regenerate it)."""
+    prop = resolve_propellant(propellant)
+    path = table_path(prop)
+    if path.exists():
+        return path
+    if prop.shipped:
+        raise FileNotFoundError(
+            f"CEA table {path} is missing; regenerate it with `python -m model.cea_tables --propellant {prop.name}`")
+    from .cea_tables import generate_table
+
+    return generate_table(prop.spec, path, quiet=quiet, source_path=prop.source_path or None)
+
+
+def load_table(propellant) -> CEATable:
+    """The CEA table of ``propellant`` (a name, a file path or a :class:`Propellant`;
+    cached per file). A user pair's table is generated on first use (:func:`ensure_table`).
+    The table's recorded CEA key must match the file's: a shipped file edited without
+    regenerating its table is an error, not a silent mismatch."""
+    prop = resolve_propellant(propellant)
+    path = ensure_table(prop)
+    table = _table_at(str(path), path.stat().st_mtime_ns)
+    key = table.meta.get("cea_key")
+    if key != prop.cea_key:
+        raise ValueError(
+            f"CEA table {path} was made from other CEA inputs than {prop.source_path or prop.name} "
+            f"(cea_key {key!r} vs {prop.cea_key!r}); regenerate it with "
+            f"`python -m model.cea_tables --propellant {prop.name}`"
+            + ("" if prop.shipped else f" or delete it to have it regenerated"))
+    return table
