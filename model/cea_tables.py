@@ -30,10 +30,12 @@ checking; the model itself reads the .npz files.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -197,6 +199,24 @@ def compute_rows(spec: dict, rows=None) -> dict:
     idx = range(p.size) if rows is None else [int(i) % p.size for i in rows]
     cstar_mode, gamma_mode = spec["cea"]["cstar"], spec["cea"]["gamma"]
     prob = _Problem(spec["cea"])
+    with _quiet_cea(prob.cea):
+        return _rows(prob, p, of, idx, rows is None, cstar_mode, gamma_mode)
+
+
+@contextlib.contextmanager
+def _quiet_cea(cea):
+    """CEA warns on every fuel-rich state where its frozen solve stops (they only feed the
+    NaNs of alt_cstar_frozen_m_s); keep errors, drop those warnings while tabulating."""
+    cea.set_log_level(cea.LOG_ERROR)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            yield
+    finally:
+        cea.set_log_level(cea.LOG_WARNING)
+
+
+def _rows(prob, p, of, idx, full, cstar_mode, gamma_mode) -> dict:
     shape = (len(idx), of.size)
     cstar, gamma = np.empty(shape), np.empty(shape)
     cstar_frz, gamma_s = np.empty(shape), np.empty(shape)
@@ -213,7 +233,7 @@ def compute_rows(spec: dict, rows=None) -> dict:
             cstar[k, j], gamma[k, j] = _select(r, cstar_mode, gamma_mode)
             cstar_frz[k, j] = r["cstar_frz"] if r["ok_frz"] else np.nan
             gamma_s[k, j] = r["gamma_s_eq"]
-    return {"p_c_Pa": p if rows is None else p[list(idx)], "of": of, "cstar_m_s": cstar, "gamma": gamma,
+    return {"p_c_Pa": p if full else p[list(idx)], "of": of, "cstar_m_s": cstar, "gamma": gamma,
             "alt_cstar_frozen_m_s": cstar_frz, "alt_gamma_s_eq": gamma_s, "failed": failed,
             "problem": prob}
 

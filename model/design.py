@@ -42,7 +42,8 @@ _VARIABLES: tuple[Variable, ...] = (
     Variable("eps_0", "-", 10.0, 100.0, "motor", "eps_0", "initial nozzle area ratio"),
     Variable("mdot_ox0", "kg/s", 0.5, 5.0, "motor", "mdot_ox,0", "oxidizer mass flow at first ignition"),
     Variable("mdot_ox2", "kg/s", 0.2, 3.0, "motor", "mdot_ox,2", "oxidizer mass flow at second ignition"),
-    # Bounds of `a` depend on the propellant (Sec. 2.1); these are the union, see bounds().
+    # Bounds of `a` depend on the propellant (Sec. 2.1): bounds() reads them from the
+    # propellant file ([regression] a_min, a_max); these are only the paper's union.
     Variable("a", "mm/s (m^2 s/kg)^n", 0.016, 0.3, "motor", "a", "regression pre-exponential factor (Eq. 3)"),
     Variable("t_b", "s", 100.0, 500.0, "motor", "t_b", "total burning time (both burns)"),
     Variable("h_LO", "m", 75.0, 350.0, "trajectory", "h_LO", "vertical-rise stand-off altitude"),
@@ -78,7 +79,9 @@ class DesignSpace:
         return self.variables[self.index(name)]
 
     def bounds(self, propellant: str) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds (16,) for ``propellant`` (Table 3; `a` from Sec. 2.1)."""
+        """Lower and upper bounds (16,) for ``propellant`` (a registered name or a file
+        path): Table 3, with `a` from the propellant file ([regression] a_min, a_max;
+        Sec. 2.1 for the paper's pairs)."""
         prop = get_propellant(propellant)
         lo = np.array([v.lower for v in self.variables])
         hi = np.array([v.upper for v in self.variables])

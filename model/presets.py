@@ -1,11 +1,17 @@
 """Named designs: the paper's Table 4 optimum vectors (as printed, rounded) and, when
-shipped, our own optima (assets/optimum_<propellant>.json)."""
+shipped, our own optima (assets/optimum_<propellant>.json).
+
+``paper-<propellant>`` works for every pair whose file names a ``paper_pair``: the
+physical pairs (lox-wax, h2o2-hdpe) and the paper's CEA reading of them
+(lox-wax-paper, h2o2-hdpe-paper) fly the same Table 4 vector, and :data:`PAPER_RESULTS`
+answers for either name with the paper's Tables 5-7."""
 from __future__ import annotations
 
-import json
+from collections.abc import Mapping
 
 from . import ASSETS_DIR
 from .design import Design
+from .propellants import list_propellants, resolve_propellant
 
 #: Table 4 of the paper, exactly as printed (angles in degrees).
 PAPER_TABLE4: dict[str, dict[str, float]] = {
@@ -18,7 +24,7 @@ PAPER_TABLE4: dict[str, dict[str, float]] = {
 }
 
 #: Paper Tables 5-7 for side-by-side reports (units as in the paper's tables).
-PAPER_RESULTS: dict[str, dict[str, float]] = {
+_PAPER_RESULTS: dict[str, dict[str, float]] = {
     "lox-wax": dict(v_i=4.6, v_f=1625.0, dv_grav=-134.2, dv_mis=-17.6, dv_prop=1772.2,
                     m_ox=300.4, m_fu=157.9, m_c=18.34, m_tk=5.85, m_noz=32.15, m_feed=7.45, m_cont=13.75,
                     m_bed=0.0, m_sh=1.90, m_anc=8.83, L_tot=3.604, D_tot=0.526, k_s=0.161,
@@ -32,6 +38,37 @@ PAPER_RESULTS: dict[str, dict[str, float]] = {
 }
 
 
+def paper_pair(propellant) -> str | None:
+    """The paper pair (a key of :data:`PAPER_TABLE4`) whose figures apply to ``propellant``."""
+    pair = resolve_propellant(propellant).paper_pair
+    return pair if pair in PAPER_TABLE4 else None
+
+
+class _PaperResults(Mapping):
+    """Tables 5-7 by paper pair; a name of another reading of that pair (its file's
+    ``paper_pair``) gets the same figures."""
+
+    def __getitem__(self, name):
+        if name in _PAPER_RESULTS:
+            return _PAPER_RESULTS[name]
+        try:
+            pair = paper_pair(name)
+        except ValueError:
+            pair = None
+        if pair is None:
+            raise KeyError(f"{name!r}: the paper has no results for this propellant")
+        return _PAPER_RESULTS[pair]
+
+    def __iter__(self):
+        return iter(_PAPER_RESULTS)
+
+    def __len__(self):
+        return len(_PAPER_RESULTS)
+
+
+PAPER_RESULTS: Mapping[str, dict[str, float]] = _PaperResults()
+
+
 def _ours(propellant: str):
     path = ASSETS_DIR / f"optimum_{propellant}.json"
     if not path.exists():
@@ -40,17 +77,26 @@ def _ours(propellant: str):
 
 
 def preset_names() -> list[str]:
-    names = [f"paper-{p}" for p in PAPER_TABLE4]
-    names += [f"ours-{p}" for p in PAPER_TABLE4 if (ASSETS_DIR / f"optimum_{p}.json").exists()]
+    props = list_propellants()
+    names = [f"paper-{p}" for p in props if paper_pair(p) is not None]
+    names += [f"ours-{p}" for p in props if (ASSETS_DIR / f"optimum_{p}.json").exists()]
     return names
 
 
 def get_preset(name: str) -> Design:
-    """Design called ``name``: ``paper-<propellant>`` or ``ours-<propellant>``."""
-    for p in PAPER_TABLE4:
-        if name == f"paper-{p}":
-            return Design(propellant=p, **PAPER_TABLE4[p])
-        if name == f"ours-{p}":
+    """Design called ``name``: ``paper-<propellant>`` (Table 4 of the propellant's paper
+    pair, flown with that propellant) or ``ours-<propellant>`` (a shipped optimum)."""
+    for prefix in ("paper-", "ours-"):
+        if not name.startswith(prefix):
+            continue
+        p = name[len(prefix):]
+        try:
+            resolve_propellant(p)
+        except ValueError:
+            break
+        if prefix == "paper-" and paper_pair(p) is not None:
+            return Design(propellant=p, **PAPER_TABLE4[paper_pair(p)])
+        if prefix == "ours-":
             d = _ours(p)
             if d is not None:
                 return d

@@ -270,6 +270,15 @@ def resolve_propellant(propellant) -> Propellant:
     return _adopt(_read(path))
 
 
+def forget(name: str) -> None:
+    """Drop what this process remembers of pair ``name`` read from a path (after its
+    registration changed); shipped pairs are unaffected."""
+    with _lock:
+        _session.pop(name, None)
+        for k in [k for k, (_, p) in _files.items() if p.name == name]:
+            del _files[k]
+
+
 #: Historical name of :func:`resolve_propellant` (every model module calls this one).
 get_propellant = resolve_propellant
 

@@ -1,9 +1,13 @@
 """Shared test set-up."""
 import os
+import tempfile
 from pathlib import Path
 
 # rerun's analytics would try the network; there is none here
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+# User propellant tables and registrations go to a private cache, never the user's own
+# (~/.cache/lunar-ascent); child processes inherit it.
+os.environ["LUNAR_ASCENT_CACHE"] = tempfile.mkdtemp(prefix="lunar-ascent-test-cache-")
 
 
 def pytest_sessionstart(session):

@@ -17,14 +17,20 @@ NAMES = list(PROPELLANTS)
 @pytest.mark.parametrize("name", NAMES)
 def test_table_loads_with_monotone_grid_and_meta(name):
     t = load_table(name)
+    prop = get_propellant(name)
     assert t.cstar.shape == t.gamma.shape == (t.p_c_Pa.size, t.of.size)
     assert np.all(np.diff(t.p_c_Pa) > 0) and np.all(np.diff(t.of) > 0)
-    # The ranges promised in docs/propellants.md: 0.2-100 bar, fuel-rich edge O/F 0.3.
-    assert t.p_min == pytest.approx(0.2e5) and t.p_max == pytest.approx(100e5)
-    assert t.of_min == pytest.approx(0.3)
-    assert t.of_max >= (12.0 if name == "lox-wax" else 30.0)
+    # The ranges of the file's grid; for the paper's pairs (either reading) the ones
+    # promised in docs/propellants.md: 0.2-100 bar, fuel-rich edge O/F 0.3.
+    g = prop.grid
+    assert (t.p_min, t.p_max, t.of_min, t.of_max) == (g["p_min_Pa"], g["p_max_Pa"], g["of_min"], g["of_max"])
+    if prop.paper_pair is not None:
+        assert t.p_min == pytest.approx(0.2e5) and t.p_max == pytest.approx(100e5)
+        assert t.of_min == pytest.approx(0.3)
+        assert t.of_max >= (12.0 if prop.paper_pair == "lox-wax" else 30.0)
     assert np.all(np.isfinite(t.cstar)) and np.all(np.isfinite(t.gamma))
-    assert t.meta["cstar"] == "equilibrium" and t.meta["gamma"] == "frozen_chamber"
+    assert t.meta["cstar"] == prop.cstar_mode == "equilibrium"
+    assert t.meta["gamma"] == prop.gamma_mode == "frozen_chamber"
     assert t.meta["cea_version"].startswith("3.")
 
 
@@ -33,9 +39,11 @@ def test_cstar_and_gamma_in_plausible_ranges(name):
     t = load_table(name)
     # Hydrocarbon/oxygen-carrier combustion: c* between ~700 m/s (the cold ends: very
     # fuel-rich, or O/F 40 of nearly pure LOX) and ~1900 m/s (near-stoichiometric LOX);
-    # frozen gamma between 1.1 and 1.35.
-    assert 700.0 < t.cstar.min() and t.cstar.max() < 1900.0
-    assert 1.10 < t.gamma.min() and t.gamma.max() < 1.35
+    # frozen gamma between 1.1 and 1.35. (Up to O/F 40: LOX/HTPB's table runs to 80,
+    # where nearly pure oxygen has c* ~480 m/s and gamma ~1.37.)
+    upto40 = t.of <= 40.0 + 1e-9
+    assert 700.0 < t.cstar[:, upto40].min() and t.cstar.max() < 1900.0
+    assert 1.10 < t.gamma[:, upto40].min() and t.gamma[:, upto40].max() < 1.35
     # c* peaks fuel-rich of stoichiometric, at every pressure.
     of_peak = t.of[np.argmax(t.cstar, axis=1)]
     assert np.all(of_peak < get_propellant(name).of_st)
@@ -44,7 +52,8 @@ def test_cstar_and_gamma_in_plausible_ranges(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_table_nodes_match_fresh_cea_run(name):
-    """Shipped nodes are reproducible from CEA with the configuration in Propellant.cea."""
+    """Shipped nodes are reproducible from CEA with the configuration in Propellant.cea
+    (tests/test_propellant_files.py checks whole rows bitwise)."""
     pytest.importorskip("cea")
     from model.cea_tables import _Problem
 
@@ -178,6 +187,7 @@ def test_propellants_command_json_and_png(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) == set(NAMES)
     for name in NAMES:
-        assert out[name]["paper_isp_peak_s"] == get_propellant(name).paper_isp_peak_s
+        ref = get_propellant(name).paper_isp_peak_s  # NaN for a pair the paper does not treat
+        assert out[name]["paper_isp_peak_s"] == ref or (np.isnan(ref) and np.isnan(out[name]["paper_isp_peak_s"]))
         assert out[name]["isp_peak_s"] == pytest.approx(peak_isp(name)[0], rel=1e-12)
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
