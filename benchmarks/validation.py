@@ -3,6 +3,7 @@ evaluated as printed, beside Tables 5-7 (ours, paper, relative difference).
 
     python benchmarks/validation.py            # markdown
     python benchmarks/validation.py --preset ours   # our optimum instead
+    python benchmarks/validation.py --propellants lox-wax-paper,h2o2-hdpe-paper  # the paper's CEA reading
 """
 from __future__ import annotations
 
@@ -52,9 +53,11 @@ def table(title, rows, reps, kind):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--preset", default="paper", choices=["paper", "ours"])
+    ap.add_argument("--propellants", default="lox-wax,h2o2-hdpe",
+                    help="comma-separated pairs with a paper pair (either CEA reading; docs/propellants.md)")
     a = ap.parse_args()
     reps = {}
-    for p in ("lox-wax", "h2o2-hdpe"):
+    for p in a.propellants.split(","):
         ev = evaluate_design(get_preset(f"{a.preset}-{p}"), record=False)
         reps[p] = ev.report(0)
     print(table("Table 6: mass budget and dimensions", ROWS6, reps, 6))

@@ -396,3 +396,17 @@ def test_lox_htpb_evaluates_with_cited_numbers():
     isp, of = peak_isp("lox-htpb")
     # Between the wax pair (330.5 s) and the peroxide pair (306.2 s), at a lower O/F than wax.
     assert 320.0 < isp < 330.0 and 1.6 < of < 2.2
+
+
+def test_lox_htpb_shipped_optimum_flies_to_orbit():
+    """assets/optimum_lox-htpb.json (CMA-ES, default budget, seed 0; docs/reproduction.md)."""
+    from model.evaluate import evaluate_design
+    from model.presets import get_preset
+
+    d = get_preset("ours-lox-htpb")
+    assert d.propellant == "lox-htpb"
+    assert not DESIGN_SPACE.out_of_bounds(d.to_array(), "lox-htpb")[0]
+    rep = evaluate_design(d).report(0)
+    assert rep["feasible"], rep["reason"]
+    assert rep["lambda"] == pytest.approx(0.4751, abs=5e-4)
+    assert rep["a_x_max_g"] < 5.0
