@@ -38,6 +38,7 @@ import numpy as np
 
 from . import ASSETS_DIR
 from . import propellant_file as pf
+from .cea_tables import generate_table
 
 #: Environment variable naming the user cache folder (tables and registered pairs).
 CACHE_ENV = "LUNAR_ASCENT_CACHE"
@@ -461,8 +462,6 @@ def ensure_table(propellant, quiet: bool = True) -> Path:
     if prop.shipped:
         raise FileNotFoundError(
             f"CEA table {path} is missing; regenerate it with `python -m model.cea_tables --propellant {prop.name}`")
-    from .cea_tables import generate_table
-
     return generate_table(prop.spec, path, quiet=quiet, source_path=prop.source_path or None)
 
 
