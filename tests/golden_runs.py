@@ -1,0 +1,69 @@
+"""Golden optimisation runs: small seeded runs whose result.json must stay bitwise the same.
+
+``tests/test_golden.py`` re-runs every case of :data:`CASES` through the CLI
+(``lunar-ascent optimize ... --out DIR``) and compares the result.json with the stored
+``tests/data/golden/<case>.json``, timings aside (every key with "wall" in its name, and
+``settings.out``). Refactoring must not change them.
+
+A deliberate change of the numerics (a new kernel, a new default) changes them too;
+then regenerate them with the one command
+
+    python tests/golden_runs.py
+
+and commit the new files together with the change, saying why in the commit message.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+GOLDEN_DIR = Path(__file__).resolve().parent / "data" / "golden"
+REGENERATE = "python tests/golden_runs.py"
+
+#: case name -> ``lunar-ascent optimize`` arguments (tiny populations: ~1 s each)
+CASES: dict[str, list[str]] = {
+    "psoga_lox-wax_N40_K4_s3": ["--propellant", "lox-wax", "--particles", "40", "--iterations", "4",
+                                "--seed", "3"],
+    "psoga_h2o2-hdpe_N60_K4_s2": ["--propellant", "h2o2-hdpe", "--particles", "60", "--iterations", "4",
+                                  "--seed", "2", "--set", "bounds=reflect"],
+    "cmaes_lox-wax_P24_K4_s2": ["--propellant", "lox-wax", "--algorithm", "cmaes", "--particles", "24",
+                                "--iterations", "4", "--seed", "2"],
+}
+
+
+def strip_timings(v):
+    """The result without what legitimately changes from run to run: wall-clock times
+    (keys containing "wall") and the output folder (``settings.out``)."""
+    if isinstance(v, dict):
+        return {k: strip_timings(x) for k, x in v.items() if "wall" not in k and k != "out"}
+    if isinstance(v, list):
+        return [strip_timings(x) for x in v]
+    return v
+
+
+def run_case(name: str, out_dir: Path) -> dict:
+    """Run case ``name`` through the CLI into ``out_dir`` and return its result.json, stripped."""
+    from explorer.cli import main
+
+    out = Path(out_dir) / name
+    rc = main(["optimize", *CASES[name], "--out", str(out), "--quiet"])
+    if rc != 0:
+        raise RuntimeError(f"lunar-ascent optimize {' '.join(CASES[name])} exited with {rc}")
+    return strip_timings(json.loads((out / "result.json").read_text()))
+
+
+def main() -> int:
+    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in CASES:
+            res = run_case(name, Path(tmp))
+            path = GOLDEN_DIR / f"{name}.json"
+            path.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+            print(f"wrote {path} (lambda {res['lambda']:.6f}, best cost {res['best_cost']:.6f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

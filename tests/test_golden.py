@@ -1,0 +1,36 @@
+"""Behaviour preserved: seeded runs give bitwise the same result.json (timings aside).
+
+The stored results were written by ``python tests/golden_runs.py``; see that module for
+when (and how) to regenerate them.
+"""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from golden_runs import CASES, GOLDEN_DIR, REGENERATE, run_case
+
+
+def _diff(a, b, path="") -> list[str]:
+    """Paths where two JSON values differ (first few), for a readable failure."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = [f"{path}/{k}: only in one" for k in sorted(set(a) ^ set(b))]
+        for k in sorted(set(a) & set(b)):
+            out += _diff(a[k], b[k], f"{path}/{k}")
+        return out
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _diff(x, y, f"{path}[{i}]")]
+    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_result_json_is_bitwise_the_golden_one(name, tmp_path):
+    golden = json.loads((GOLDEN_DIR / f"{name}.json").read_text())
+    got = run_case(name, tmp_path)
+    diff = _diff(got, golden)
+    assert not diff, (
+        f"result.json of golden case {name} differs from tests/data/golden/{name}.json at "
+        f"{len(diff)} place(s), e.g. {diff[:5]}. A refactoring must not change it. If the "
+        f"numerics changed on purpose (a new kernel or default), regenerate with `{REGENERATE}` "
+        f"and commit the new files with the reason.")
