@@ -41,6 +41,8 @@ from model.mission import DEFAULT_MISSION, Mission
 from model.presets import get_preset, preset_names
 from model.propellants import PROPELLANTS
 
+from .paths import example_sessions_dir, outputs_dir, sessions_dir
+
 log = logging.getLogger("lunar_ascent.explorer")
 
 #: metres per scene unit in the Moon view (see module docstring)
@@ -965,13 +967,14 @@ class ExplorerApp:
     propellant : initial propellant of new tabs.
     design : initial design (default: :func:`default_design`).
     host, port : where to serve (port 0 = a free port).
-    sessions_dirs : folders of saved optimisation sessions (``<dir>/<run>/result.json``) offered as presets.
+    sessions_dirs : folders of saved optimisation sessions (``<dir>/<run>/result.json``) offered as presets
+        (default: the user's sessions and outputs folders and the shipped examples, :mod:`explorer.paths`).
     debounce_s : the worker waits this long after a change before evaluating [s].
     """
 
     def __init__(self, propellant: str = "lox-wax", design: Design | None = None, design_label: str = "",
                  host: str = "127.0.0.1", port: int = 8080, mission: Mission = DEFAULT_MISSION,
-                 sessions_dirs=("sessions", "out"), sections: int = 48, debounce_s: float = 0.005):
+                 sessions_dirs=None, sections: int = 48, debounce_s: float = 0.005):
         import viser
 
         if propellant not in PROPELLANTS:
@@ -983,6 +986,8 @@ class ExplorerApp:
         self.design = design
         self.design_label = design_label
         self.mission = mission
+        if sessions_dirs is None:
+            sessions_dirs = (sessions_dir(), outputs_dir(), example_sessions_dir())
         self.sessions_dirs = [Path(sessions_dirs)] if isinstance(sessions_dirs, (str, Path)) else [Path(d) for d in sessions_dirs]
         self.sections = int(sections)
         self.debounce_s = float(debounce_s)

@@ -18,7 +18,9 @@ def add_parser(sub):
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 = any free port)")
     p.add_argument("--sessions-dir", dest="sessions_dirs", action="append", default=None,
-                   help="folder of saved optimisation runs (<dir>/<run>/result.json) offered as presets; repeatable (default: sessions/ and out/)")
+                   help="folder of saved optimisation runs (<dir>/<run>/result.json) offered as presets; repeatable "
+                        "(default: ./sessions and ./out, or $LUNAR_ASCENT_SESSIONS and $LUNAR_ASCENT_OUT, and the "
+                        "shipped example sessions)")
     p.set_defaults(run=run)
 
 
@@ -47,7 +49,7 @@ def run(args) -> int:
     # slider move is as fast as the rest.
     evaluate_design(design if design is not None else default_design(prop)[0])
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
-                      sessions_dirs=args.sessions_dirs or ("sessions", "out"))
+                      sessions_dirs=args.sessions_dirs)
     from explorer.optimise_panel import install_optimise_panel
 
     install_optimise_panel(app)  # the "Optimise" panel of issue 6 in every tab

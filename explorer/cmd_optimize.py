@@ -18,6 +18,7 @@ from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 
+from explorer.paths import outputs_dir
 from explorer.backend_cli import add_backend_arguments, evaluator_from_args
 from model.evaluate import AscentProblem
 from model.propellants import PROPELLANTS
@@ -96,7 +97,8 @@ def add_parser(sub) -> None:
                         f"the same evaluation budget, {DEFAULT_PARTICLES} x {DEFAULT_ITERATIONS + 1} / population - 1)")
     p.add_argument("--seed", type=_int_at_least(0), default=None, help="seed of the optimiser (default 0)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default out/<utc>_<propellant>_s<seed>/); must not hold a result.json")
+                   help="output folder (default ./out/<utc>_<propellant>_s<seed>/, or under $LUNAR_ASCENT_OUT); "
+                        "must not hold a result.json")
     p.add_argument("--checkpoint-every", type=_int_at_least(1), default=None, metavar="K",
                    help="write DIR/checkpoint.npz every K iterations (and at the end)")
     p.add_argument("--resume", metavar="CHECKPOINT", default=None,
@@ -117,7 +119,8 @@ def add_parser(sub) -> None:
     s.add_argument("--seeds", type=_int_list(0), default=[0], metavar="S1,S2,...", help="seeds (default 0)")
     s.add_argument("--iterations", type=_int_at_least(1), default=100, help="iterations per run (default 100)")
     s.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default out/<utc>_<propellant>_sensitivity/); must not hold sensitivity.json")
+                   help="output folder (default ./out/<utc>_<propellant>_sensitivity/, or under $LUNAR_ASCENT_OUT); "
+                        "must not hold sensitivity.json")
     add_backend_arguments(s)  # with --dask/--workers each (N, seed) run is one task on the cluster
     s.set_defaults(run=run_sensitivity)
 
@@ -260,7 +263,7 @@ def build_run_hooks(args) -> tuple[list, object | None]:
 
 
 def _resolve_out(args, propellant: str, seed: int, name: str, suffix: str) -> Path:
-    out = Path(args.out) if args.out else Path("out") / f"{_utc_stamp()}_{propellant}_{suffix}"
+    out = Path(args.out) if args.out else outputs_dir() / f"{_utc_stamp()}_{propellant}_{suffix}"
     target = out / name
     if target.exists():
         raise ValueError(f"--out {str(out)!r} already holds {name}; results are never overwritten: "

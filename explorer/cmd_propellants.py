@@ -5,19 +5,18 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-DEFAULT_PNG = Path("docs/img/propellants.png")
-
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
         "propellants",
-        help="peak vacuum Isp of both propellant pairs vs the paper; Fig. 3 plot",
+        help="peak vacuum Isp of both propellant pairs vs the paper; Fig. 3 plot with --png",
         description="Theoretical performance of LOX/Wax and H2O2(90%%)/HDPE from the shipped "
         "CEA tables: peak vacuum Isp over O/F at p_c = 5 bar, eps = 30, eta = 1 (Sec. 2.3), "
-        "and a PNG with Isp and volumetric Isp (Eq. 23) against O/F (Fig. 3).",
+        "and, with --png PATH, a PNG with Isp and volumetric Isp (Eq. 23) against O/F (Fig. 3).",
     )
     p.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
-    p.add_argument("--png", default=str(DEFAULT_PNG), help=f"figure path (default {DEFAULT_PNG}); '' to skip")
+    p.add_argument("--png", default=None, metavar="PATH",
+                   help="also write the Fig. 3 figure to PATH (PNG); without it nothing is written")
     p.set_defaults(run=run)
     return p
 

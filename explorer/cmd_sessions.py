@@ -18,16 +18,18 @@ def add_parser(sub) -> None:
                        description="Serve a session recording (sessions/<name>.rrd) in rerun's web viewer on "
                                    "127.0.0.1 and print its URL (or open the native viewer with --native). "
                                    "Runs until Ctrl-C.")
-    p.add_argument("path", metavar="PATH", help="sessions/<name>.rrd (or just <name>)")
+    p.add_argument("path", metavar="PATH",
+                   help="sessions/<name>.rrd, or just <name> (also a shipped example, see `lunar-ascent sessions`)")
     p.add_argument("--native", action="store_true", help="open rerun's native viewer instead of the web viewer")
     p.add_argument("--port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
     p.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
-    p.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+    p.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
     p.set_defaults(run=run_replay)
 
     s = sub.add_parser("sessions", help="list saved optimisation sessions",
-                       description="List the sessions in the sessions folder: name, status, best lambda, date.")
-    s.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+                       description="List the sessions in the sessions folder and the example sessions shipped "
+                                   "with the package: name, status, best lambda, date.")
+    s.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
     s.add_argument("--json", action="store_true", help="print the list as JSON")
     s.set_defaults(run=run_sessions)
 
@@ -69,8 +71,9 @@ def run_sessions(args) -> int:
                          indent=1))
         return 0
     folder = args.sessions_dir or default_sessions_dir()
-    if not rows:
+    if not any(not r["example"] for r in rows):
         print(f"no sessions in {folder}")
+    if not rows:
         return 0
     w = max(len(r["name"]) for r in rows)
     print(f"{'name':<{w}}  {'status':<11} {'iters':>5} {'lambda':>7} {'feasible':>8}  date (UTC)")
@@ -81,5 +84,7 @@ def run_sessions(args) -> int:
                 f"{r['date'] or '-'}")
         if r["message"]:
             line += f"  ({r['message']})"
+        if r["example"]:
+            line += "  (shipped example)"
         print(line)
     return 0

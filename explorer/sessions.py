@@ -1,7 +1,7 @@
 """Optimisation sessions: a rerun recording and a JSON beside it (issue 6, docs/sessions.md).
 
-Every streamed run writes, in the sessions folder (default ``<repo>/sessions``,
-``$LUNAR_ASCENT_SESSIONS`` overrides)::
+Every streamed run writes, in the sessions folder (default ``./sessions`` in the working
+folder, ``$LUNAR_ASCENT_SESSIONS`` or ``--sessions-dir`` override; :mod:`explorer.paths`)::
 
     <utc-time>_<propellant>_s<seed>.rrd       the rerun recording (explorer/streaming.py)
     <utc-time>_<propellant>_s<seed>.json      settings, seed, status, best design, report
@@ -35,11 +35,11 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-import model
 from model.design import Design
 from model.propellants import PROPELLANTS
 from model.study import run_optimization, write_json_atomic
 
+from .paths import EXAMPLE_PREFIX, example_sessions_dir, sessions_dir
 from .streaming import RerunStreamer
 
 __all__ = [
@@ -61,16 +61,49 @@ _NAME_RE = re.compile(r"^(?P<utc>\d{8}T\d{6}Z)_(?P<prop>[a-z0-9-]+)_s(?P<seed>\d
 
 
 def default_sessions_dir() -> Path:
-    """``$LUNAR_ASCENT_SESSIONS`` or the repository's ``sessions/`` (the repo root is the
-    parent of the ``model`` package, as for ``model.ASSETS_DIR``)."""
-    env = os.environ.get("LUNAR_ASCENT_SESSIONS")
-    if env:
-        return Path(env)
-    return Path(model.__file__).resolve().parent.parent / "sessions"
+    """The user's sessions folder (:func:`explorer.paths.sessions_dir`)."""
+    return sessions_dir()
 
 
 def _sessions_dir(d) -> Path:
     return Path(d) if d is not None else default_sessions_dir()
+
+
+def _folders(sessions_dir=None) -> list[tuple[Path, bool]]:
+    """(folder, holds the shipped examples) to search: the sessions folder, then the
+    shipped example sessions (read-only; skipped when it is the same folder)."""
+    folder = _sessions_dir(sessions_dir)
+    ex = example_sessions_dir()
+    if folder.resolve() == ex.resolve():
+        return [(folder, True)]
+    return [(folder, False), (ex, True)]
+
+
+def _is_example(name: str) -> bool:
+    return name.startswith(EXAMPLE_PREFIX)
+
+
+def _locate(session, suffix: str, sessions_dir=None) -> Path:
+    """The ``.json`` / ``.rrd`` file of a session given by name, file name or path. A bare
+    name is looked up in the sessions folder, then among the shipped examples; a path
+    must lie inside one of them. ValueError otherwise (the file itself may not exist)."""
+    p = Path(session)
+    if p.suffix in (".json", ".rrd"):
+        name = p.name[: -len(p.suffix)]
+    else:
+        name, p = str(session), Path(f"{session}{suffix}")
+    target = p.with_name(name + suffix)
+    folders = _folders(sessions_dir)
+    if not p.is_absolute() and p.parent == Path("."):  # a bare name
+        if not (folders[0][0] / target.name).exists() and _is_example(name):
+            for folder, _ in folders[1:]:
+                if (folder / target.name).exists():
+                    return folder / target.name
+        return folders[0][0] / target.name
+    for k, (folder, _) in enumerate(folders):
+        if _inside(target, folder) and (k == 0 or _is_example(name)):
+            return target
+    raise ValueError(f"session {str(session)!r} is not inside the sessions folder {str(folders[0][0])!r}")
 
 
 def _utc_stamp(t: float | None = None) -> str:
@@ -345,18 +378,10 @@ def _inside(path: Path, folder: Path) -> bool:
 
 
 def load_session(session, sessions_dir=None) -> dict:
-    """The JSON of a session given by name, .json or .rrd path (inside the sessions folder)."""
-    folder = _sessions_dir(sessions_dir)
-    p = Path(session)
-    if p.suffix in (".json", ".rrd"):
-        name = p.name[: -len(p.suffix)]
-        p = p if p.is_absolute() or p.parent != Path(".") else folder / p.name
-        folder_of = p.parent
-    else:
-        name, folder_of = str(session), folder
-    jp = folder_of / f"{name}.json"
-    if not _inside(jp, folder):
-        raise ValueError(f"session {str(session)!r} is not inside the sessions folder {str(folder)!r}")
+    """The JSON of a session given by name, .json or .rrd path (inside the sessions folder,
+    or one of the shipped example sessions)."""
+    jp = _locate(session, ".json", sessions_dir)
+    name = jp.name[: -len(".json")]
     if not jp.exists():
         raise ValueError(f"session JSON {str(jp)!r} does not exist")
     try:
@@ -377,27 +402,32 @@ def _effective_status(d: dict) -> str:
     return s if isinstance(s, str) else "unknown"
 
 
-def list_sessions(sessions_dir=None) -> list[dict]:
+def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
     """One dict per session in the folder (newest first): name, status (``interrupted``
     for a ``running`` session whose process is gone, ``corrupt`` / ``no-json`` for broken
     ones), best_lambda, best_feasible, date (UTC ISO), iterations_done, recording (Path or
-    None), message."""
-    folder = _sessions_dir(sessions_dir)
-    if not folder.is_dir():
-        return []
-    names = {p.name[:-5] for p in folder.glob("*.json")} | {p.name[:-4] for p in folder.glob("*.rrd")}
+    None), message, example (a shipped example session), folder. With ``examples``, the
+    shipped example sessions are listed too (after a session of the same name in the folder)."""
+    found: dict[str, tuple[Path, bool]] = {}
+    for folder, examples_here in _folders(sessions_dir)[: None if examples else 1]:
+        if not folder.is_dir():
+            continue
+        names = {p.name[:-5] for p in folder.glob("*.json")} | {p.name[:-4] for p in folder.glob("*.rrd")}
+        for name in names:
+            if name not in found and (not examples_here or _is_example(name)):
+                found[name] = (folder, examples_here and _is_example(name))
     out = []
-    for name in names:
+    for name, (folder, example) in found.items():
         rrd = folder / f"{name}.rrd"
         row = dict(name=name, status="no-json", best_lambda=None, best_feasible=None, date=None,
                    iterations_done=None, propellant=None, seed=None,
-                   recording=rrd if rrd.exists() else None, message="")
+                   recording=rrd if rrd.exists() else None, message="", example=example, folder=str(folder))
         m = _NAME_RE.match(name)
         if m:
             row["date"] = datetime.strptime(m["utc"], "%Y%m%dT%H%M%SZ").replace(tzinfo=timezone.utc).isoformat()
         if (folder / f"{name}.json").exists():
             try:
-                d = load_session(f"{name}.json", folder)
+                d = load_session(folder / f"{name}.json", sessions_dir)
             except ValueError as e:
                 row.update(status="corrupt", message=str(e))
             else:
@@ -415,15 +445,15 @@ def resolve_recording(path, sessions_dir=None) -> Path:
     sessions folder that rerun can read. Returns its resolved path; ValueError otherwise."""
     folder = _sessions_dir(sessions_dir)
     p = Path(path)
-    if not p.is_absolute() and not p.exists() and p.parent == Path("."):
-        p = folder / p.name  # a bare name: look in the sessions folder
-    if p.suffix != ".rrd":
-        p = p.with_name(p.name + ".rrd") if not p.suffix else p
-    if p.suffix != ".rrd":
+    if p.suffix and p.suffix != ".rrd":
         raise ValueError(f"recording {str(path)!r} is not an .rrd file")
-    if not _inside(p, folder):
+    if p.exists() and not p.is_absolute() and p.parent == Path("."):
+        p = p.resolve()  # a file in the working folder: it must still be inside the sessions folder
+    try:
+        p = _locate(p if p.suffix else Path(f"{p}.rrd"), ".rrd", sessions_dir)
+    except ValueError:
         raise ValueError(f"recording {str(path)!r} is not inside the sessions folder {str(folder)!r}; "
-                         "only sessions are offered for replay")
+                         "only sessions (and the shipped examples) are offered for replay") from None
     if not p.exists():
         raise ValueError(f"recording {str(p)!r} does not exist")
     with open(p, "rb") as f:

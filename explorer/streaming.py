@@ -619,7 +619,7 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
                    help="only save the run as a session (sessions/<utc>_<propellant>_s<seed>.rrd + .json)")
     g.add_argument("--rerun-port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
     g.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
-    g.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default <repo>/sessions)")
+    g.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
 
 
 def streamer_from_args(args, propellant: str, seed: int, settings: dict | None = None):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from . import ASSETS_DIR
+from . import asset_path
 from .design import Design
 from .propellants import list_propellants, resolve_propellant
 
@@ -70,7 +70,7 @@ PAPER_RESULTS: Mapping[str, dict[str, float]] = _PaperResults()
 
 
 def _ours(propellant: str):
-    path = ASSETS_DIR / f"optimum_{propellant}.json"
+    path = asset_path(f"optimum_{propellant}.json")
     if not path.exists():
         return None
     return Design.load(path, propellant)
@@ -79,7 +79,7 @@ def _ours(propellant: str):
 def preset_names() -> list[str]:
     props = list_propellants()
     names = [f"paper-{p}" for p in props if paper_pair(p) is not None]
-    names += [f"ours-{p}" for p in props if (ASSETS_DIR / f"optimum_{p}.json").exists()]
+    names += [f"ours-{p}" for p in props if asset_path(f"optimum_{p}.json").exists()]
     return names
 
 

@@ -191,3 +191,14 @@ def test_propellants_command_json_and_png(tmp_path, capsys):
         assert out[name]["paper_isp_peak_s"] == ref or (np.isnan(ref) and np.isnan(out[name]["paper_isp_peak_s"]))
         assert out[name]["isp_peak_s"] == pytest.approx(peak_isp(name)[0], rel=1e-12)
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_propellants_command_writes_nothing_without_png(tmp_path, monkeypatch, capsys):
+    """A listing command writes no file unless asked (issue 13: it used to write
+    docs/img/propellants.png into whatever folder it ran in)."""
+    from explorer.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["propellants"]) == 0
+    assert "lox-wax" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []

@@ -147,7 +147,7 @@ def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
     assert rec.checkpoint_path.exists()
     assert rrd_verify(rec.rrd_path).returncode == 0
     assert read_rrd(rec.rrd_path)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
-    assert [r["status"] for r in S.list_sessions(tmp_path)] == ["stopped"]
+    assert [r["status"] for r in S.list_sessions(tmp_path, examples=False)] == ["stopped"]
 
     d2, rec2 = S.resume_session(rec.name, sessions_dir=tmp_path)
     assert d2["status"] == "finished" and d2["iterations_done"] == 5 and d2["resumed_from"] == rec.name
@@ -178,7 +178,7 @@ def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
     p = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
     assert p.returncode == -9, p.stderr
-    (row,) = S.list_sessions(tmp_path)
+    (row,) = S.list_sessions(tmp_path, examples=False)
     assert row["status"] == "interrupted"
     rrd = row["recording"]
     assert not S.has_footer(rrd)
@@ -342,12 +342,18 @@ def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
     assert panel.live is None or not panel.live.running
 
 
-def test_shipped_example_session_replays_and_round_trips():
-    folder = S.default_sessions_dir()
+def test_shipped_example_session_replays_and_round_trips(tmp_path):
+    from explorer.paths import example_sessions_dir
+
+    folder = example_sessions_dir()
     path = folder / "example_lox-wax.rrd"
-    if not path.exists():
-        pytest.skip("example session not present")
+    assert path.exists()  # shipped: package data in a wheel, sessions/ in a checkout
     assert S.resolve_recording(path) == path.resolve()
+    # found by name from any sessions folder, listed as an example, but never a foreign file
+    assert S.resolve_recording("example_lox-wax", tmp_path) == path.resolve()
+    rows = [r for r in S.list_sessions(tmp_path) if r["example"]]
+    assert [r["name"] for r in rows] == ["example_lox-wax"] and rows[0]["status"] == "finished"
+    assert S.list_sessions(tmp_path, examples=False) == []
     assert S.has_footer(path) and path.stat().st_size < 5 * 2**20
     j = S.load_session("example_lox-wax", folder)
     assert j["status"] == "finished"
