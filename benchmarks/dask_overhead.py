@@ -49,9 +49,9 @@ def _median_ms(v):
 
 
 def main(argv=None) -> dict:
-    from model.backends import DaskEvaluator, InProcessEvaluator
+    from model.optim.backends import DaskEvaluator, InProcessEvaluator
     from model.evaluate import AscentProblem
-    from model.psoga import PSOGA, PSOGAOptions
+    from model.optim.psoga import PSOGA, PSOGAOptions
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--particles", type=int, default=10_000)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, write_json_atomic  # noqa: E402
+from model.jsonio import write_json_atomic  # noqa: E402
+from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization  # noqa: E402
 
 PROPELLANTS = ("lox-wax", "h2o2-hdpe")
 

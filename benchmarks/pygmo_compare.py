@@ -36,8 +36,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from model.evaluate import AscentProblem  # noqa: E402
-from model.psoga import PSOGA  # noqa: E402
-from model.study import default_options, write_json_atomic  # noqa: E402
+from model.optim.psoga import PSOGA  # noqa: E402
+from model.jsonio import write_json_atomic  # noqa: E402
+from model.study import default_options  # noqa: E402
 
 #: Trackers by key: pygmo deep-copies a UDP, so UDP copies find their shared state here.
 _TRACKERS: dict[str, "Tracker"] = {}

@@ -26,7 +26,7 @@ import argparse
 
 def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     """Add ``--dask ADDRESS``, ``--workers N`` and ``--chunk-size ROWS`` to ``parser``."""
-    from model.backends import DEFAULT_CHUNK_SIZE, DEFAULT_RETRIES
+    from model.optim.backends import DEFAULT_CHUNK_SIZE, DEFAULT_RETRIES
 
     g = parser.add_argument_group(
         "evaluation backend",
@@ -48,11 +48,11 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse._Argument
 def evaluator_from_args(args: argparse.Namespace, problem):
     """The evaluator chosen by the options, or None for the in-process default.
 
-    ``--dask``/``--workers`` give a :class:`model.backends.DaskEvaluator` (the caller
+    ``--dask``/``--workers`` give a :class:`model.optim.backends.DaskEvaluator` (the caller
     must ``close()`` it); ``--chunk-size`` alone gives a chunked
-    :class:`model.backends.InProcessEvaluator`. Bad values raise ValueError.
+    :class:`model.optim.backends.InProcessEvaluator`. Bad values raise ValueError.
     """
-    from model.backends import DEFAULT_CHUNK_SIZE, DEFAULT_RETRIES, DaskEvaluator, InProcessEvaluator
+    from model.optim.backends import DEFAULT_CHUNK_SIZE, DEFAULT_RETRIES, DaskEvaluator, InProcessEvaluator
 
     address = getattr(args, "dask", None)
     workers = getattr(args, "workers", None)

@@ -1,9 +1,10 @@
-"""`lunar-ascent optimize` and `lunar-ascent sensitivity`: PSOGA runs on the coupled
+"""`lunar-ascent optimize` and `lunar-ascent sensitivity`: optimisation runs on the coupled
 problem (Sec. 3.4, 4.1) with a progress bar, clean Ctrl-C, checkpoints and result.json.
 
-Both sub-commands are registered by :func:`add_parser`. Other options (rerun streaming,
-a dask evaluator) plug in through :func:`build_run_hooks`: it returns the ``callbacks``
-list and the ``evaluator`` handed to :func:`model.study.run_optimization`.
+Both sub-commands are registered by :func:`add_parser`. The algorithm comes from the
+registry (:mod:`model.optim.registry`); the evaluation backend (``--dask``/``--workers``)
+and the session recorder (``--rerun``/``--spawn``/``--session``) are built from their
+options and handed to :func:`model.study.run_optimization`.
 """
 from __future__ import annotations
 
@@ -18,14 +19,15 @@ from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 
-from explorer.paths import outputs_dir
 from explorer.backend_cli import add_backend_arguments, evaluator_from_args
+from explorer.paths import outputs_dir
 from model.evaluate import AscentProblem
+from model.jsonio import write_json_atomic
+from model.mission import DEFAULT_MISSION
+from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_of, checkpoint_algorithm, get_algorithm
 from model.propellants import PROPELLANTS
-from model.cmaes import CMAESOptions, budget_iterations, cmaes_checkpoint_popsize, is_cmaes_checkpoint
-from model.psoga import PSOGAOptions
-from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization, sensitivity,
-                         write_json_atomic)
+from model.sensitivity import sensitivity
+from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, default_iterations, default_options, run_optimization
 
 
 # --------------------------------------------------------------------------------------
@@ -54,18 +56,23 @@ def _int_list(lo: int):
     return conv
 
 
+def _option_fields() -> list[str]:
+    """Every option field of every registered algorithm, populations excepted."""
+    return list(dict.fromkeys(n for a in ALGORITHMS.values() for n in a.options.__dataclass_fields__
+                              if n != a.population_field))
+
+
 def _option_pair(s: str) -> tuple[str, object]:
+    names = " or ".join(a.options.__name__ for a in ALGORITHMS.values())
     if "=" not in s:
-        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE (a PSOGAOptions or CMAESOptions field)")
+        raise argparse.ArgumentTypeError(f"{s!r} is not KEY=VALUE (a {names} field)")
     k, v = s.split("=", 1)
     k = k.strip()
     # which algorithm's field it must be is checked once --algorithm is known (_options_from_args)
-    known = [n for n in (*PSOGAOptions.__dataclass_fields__, *CMAESOptions.__dataclass_fields__)
-             if n not in ("particles", "popsize")]
+    known = _option_fields()
     if k not in known:
-        allowed = ", ".join(dict.fromkeys(known))
-        raise argparse.ArgumentTypeError(f"{k!r} is not a PSOGA or CMA-ES option (use --particles for the "
-                                         f"population); allowed: {allowed}")
+        raise argparse.ArgumentTypeError(f"{k!r} is not an option of any algorithm ({names}; use --particles "
+                                         f"for the population); allowed: {', '.join(known)}")
     try:
         val = json.loads(v)
     except json.JSONDecodeError:
@@ -76,22 +83,20 @@ def _option_pair(s: str) -> tuple[str, object]:
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--propellant", required=True, choices=list(PROPELLANTS))
     p.add_argument("--set", dest="set_options", metavar="KEY=VALUE", type=_option_pair, action="append",
-                   default=[], help="override a PSOGAOptions field, e.g. --set inertia=0.7 (repeatable; "
+                   default=[], help="override an option of the algorithm, e.g. --set inertia=0.7 (repeatable; "
                                     "values are JSON: numbers, true/false, null, or bare strings)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("optimize", help="optimise a design with PSOGA (Sec. 4.1); writes result.json",
-                       description="Run PSOGA on the coupled motor + trajectory problem and write result.json "
+    p = sub.add_parser("optimize", help="optimise a design with PSOGA (Sec. 4.1) or CMA-ES; writes result.json",
+                       description="Run an optimiser on the coupled motor + trajectory problem and write result.json "
                                    "(settings, best design, its report, per-iteration history).")
     _add_common(p)
-    p.add_argument("--algorithm", choices=["psoga", "cmaes"], default=None,
-                   help="optimiser: psoga (default, the paper's Sec. 4.1) or cmaes (CMA-ES via pycma; "
-                        "better optima on our model, docs/optimizer.md); --set applies to its options")
+    _add_algorithm(p)
     p.add_argument("--particles", type=_int_at_least(4), default=None,
                    help=f"population N, PSO + GA (default {DEFAULT_PARTICLES}; the paper used 10,000), "
-                        f"or CMA-ES designs per generation (default {CMAESOptions().popsize})")
+                        f"or CMA-ES designs per generation (default {default_options(algorithm='cmaes').popsize})")
     p.add_argument("--iterations", type=_int_at_least(0), default=None,
                    help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS}; CMA-ES: "
                         f"the same evaluation budget, {DEFAULT_PARTICLES} x {DEFAULT_ITERATIONS + 1} / population - 1)")
@@ -110,10 +115,11 @@ def add_parser(sub) -> None:
     add_rerun_arguments(p)  # --rerun / --spawn / --session (docs/sessions.md)
     p.set_defaults(run=run)
 
-    s = sub.add_parser("sensitivity", help="PSOGA population-size study (Fig. 8): cost-vs-iteration curves",
-                       description="Run PSOGA for every (particle count, seed) pair and write the best-cost "
-                                   "curves as sensitivity.json, sensitivity.csv and sensitivity.png.")
+    s = sub.add_parser("sensitivity", help="population-size study (Fig. 8): cost-vs-iteration curves",
+                       description="Run the optimiser (PSOGA by default) for every (particle count, seed) pair and "
+                                   "write the best-cost curves as sensitivity.json, sensitivity.csv and sensitivity.png.")
     _add_common(s)
+    _add_algorithm(s)
     s.add_argument("--particles", type=_int_list(4), default=[200, 500, 1000], metavar="N1,N2,...",
                    help="particle counts (default 200,500,1000)")
     s.add_argument("--seeds", type=_int_list(0), default=[0], metavar="S1,S2,...", help="seeds (default 0)")
@@ -123,6 +129,13 @@ def add_parser(sub) -> None:
                         "must not hold sensitivity.json")
     add_backend_arguments(s)  # with --dask/--workers each (N, seed) run is one task on the cluster
     s.set_defaults(run=run_sensitivity)
+
+
+def _add_algorithm(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algorithm", choices=list(ALGORITHMS), default=None,
+                   help="optimiser: " + ", ".join(f"{a.name} ({a.label})" for a in ALGORITHMS.values())
+                        + f"; default {DEFAULT_ALGORITHM} (or the checkpoint's when resuming); --set applies to "
+                          "its options (docs/optimizer.md)")
 
 
 # --------------------------------------------------------------------------------------
@@ -227,39 +240,16 @@ def _utc_stamp() -> str:
     return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def _options_from_args(args, particles: int | None) -> PSOGAOptions | CMAESOptions:
-    """The chosen algorithm's options: defaults, population ``particles`` (None: that
-    algorithm's default), then --set."""
-    if (getattr(args, "algorithm", None) or "psoga") == "cmaes":
-        cls = CMAESOptions
-        d = CMAESOptions(**({} if particles is None else {"popsize": particles})).to_dict()
-    else:
-        cls = PSOGAOptions
-        d = PSOGAOptions(particles=DEFAULT_PARTICLES if particles is None else particles).to_dict()
+def _options_from_args(args, particles: int | None):
+    """The chosen algorithm's options: defaults (:func:`model.study.default_options`),
+    population ``particles`` (None: that algorithm's default), then --set."""
+    alg = get_algorithm(getattr(args, "algorithm", None))
+    allowed = [n for n in alg.options.__dataclass_fields__ if n != alg.population_field]
     for k, _ in args.set_options:
-        if k not in d:
-            raise ValueError(f"--set {k}: not a {cls.__name__} field (another algorithm's option?); "
-                             f"allowed: {', '.join(n for n in d if n not in ('particles', 'popsize'))}")
-    d.update(dict(args.set_options))
-    return cls.from_dict(d)  # ValueError names a bad field
-
-
-def _population(options) -> int | None:
-    if options is None:
-        return None
-    return options.popsize if isinstance(options, CMAESOptions) else options.particles
-
-
-def build_run_hooks(args) -> tuple[list, object | None]:
-    """Extra per-iteration callbacks and an injected evaluator for this run.
-
-    The place where other options plug in (``--rerun/--spawn``: a streaming callback,
-    ``--dask/--workers``: a parallel evaluator). Returns ``(callbacks, evaluator)``; the
-    defaults are no callbacks and the problem's own batch evaluator."""
-    # None without --dask/--workers/--chunk-size; a Dask cluster it starts is stopped
-    # when the evaluator is closed or, at the latest, when the process exits
-    evaluator = evaluator_from_args(args, AscentProblem(args.propellant))
-    return [], evaluator
+        if k not in allowed:
+            raise ValueError(f"--set {k}: not a {alg.options.__name__} field (another algorithm's option?); "
+                             f"allowed: {', '.join(allowed)}")
+    return default_options(particles, alg.name, **dict(args.set_options))  # ValueError names a bad field
 
 
 def _resolve_out(args, propellant: str, seed: int, name: str, suffix: str) -> Path:
@@ -309,29 +299,30 @@ def run(args) -> int:
         options = _options_from_args(args, args.particles)
         seed_for_name = f"s{args.seed if args.seed is not None else 0}"
     if args.resume is not None:
-        algorithm = "cmaes" if is_cmaes_checkpoint(args.resume) else "psoga"
-        if args.algorithm is not None and args.algorithm != algorithm:
-            raise ValueError(f"--algorithm {args.algorithm}: the checkpoint {args.resume!r} is a {algorithm} one")
+        alg = checkpoint_algorithm(args.resume)  # from the checkpoint's tag
+        if args.algorithm is not None and args.algorithm != alg.name:
+            raise ValueError(f"--algorithm {args.algorithm}: the checkpoint {args.resume!r} is a {alg.name} one")
+        from model.optim.registry import checkpoint_options
+
+        population = alg.population(checkpoint_options(args.resume))
     else:
-        algorithm = args.algorithm or "psoga"
-    if args.iterations is not None:
-        iterations = args.iterations
-    elif algorithm == "cmaes":  # the PSOGA default's evaluation budget, whatever the population
-        popsize = options.popsize if options is not None else cmaes_checkpoint_popsize(args.resume)
-        iterations = budget_iterations(popsize, DEFAULT_PARTICLES * (DEFAULT_ITERATIONS + 1))
-    else:
-        iterations = DEFAULT_ITERATIONS
+        alg = algorithm_of(options)
+        population = alg.population(options)
+    iterations = args.iterations if args.iterations is not None else default_iterations(alg.name, population)
     out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
     out.mkdir(parents=True, exist_ok=True)
-    ckpt_name = "checkpoint.pkl" if algorithm == "cmaes" else "checkpoint.npz"  # CMA-ES: a pickle
-    checkpoint = out / ckpt_name if (args.checkpoint_every or args.resume) else None
+    checkpoint = out / "checkpoint.npz" if (args.checkpoint_every or args.resume) else None
 
-    callbacks, evaluator = build_run_hooks(args)
+    mission = DEFAULT_MISSION
+    # None without --dask/--workers/--chunk-size; a Dask cluster it starts is stopped when
+    # the evaluator is closed or, at the latest, when the process exits
+    evaluator = evaluator_from_args(args, AscentProblem(propellant, mission))
+    callbacks = []
     from explorer.streaming import streamer_from_args
 
     # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
     recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
-        particles=_population(options), iterations=iterations, algorithm=algorithm,
+        particles=population if options is not None else None, iterations=iterations, algorithm=alg.name,
         options=options.to_dict() if options else None))
     if recorder is not None:
         callbacks = list(callbacks) + [recorder]
@@ -345,13 +336,11 @@ def run(args) -> int:
     try:
         with _sigint_stops(stop):
             result = run_optimization(
-                propellant, particles=None if args.resume else _population(options), iterations=iterations,
+                propellant, iterations=iterations,
                 seed=None if args.resume else (args.seed if args.seed is not None else 0),
-                options=options if algorithm == "psoga" else None, algorithm=algorithm,
-                cmaes_options=options if algorithm == "cmaes" else None,
-                callbacks=callbacks, stop=stop, checkpoint=checkpoint,
+                options=options, algorithm=alg.name, callbacks=callbacks, stop=stop, checkpoint=checkpoint,
                 checkpoint_every=args.checkpoint_every or 10, resume=args.resume, evaluator=evaluator,
-                extra_settings=dict(out=str(out)))
+                mission=mission, extra_settings=dict(out=str(out)))
     except BaseException as e:
         if recorder is not None:
             recorder.fail(e)
@@ -387,7 +376,7 @@ def run_sensitivity(args) -> int:
         return [bars[-1]]
 
     stop = threading.Event()
-    backend = evaluator_from_args(args, AscentProblem(args.propellant))
+    backend = evaluator_from_args(args, AscentProblem(args.propellant, DEFAULT_MISSION))
     client = getattr(backend, "client", None)  # Dask: whole runs as tasks, no per-run progress bars
     try:
         with _sigint_stops(stop):

@@ -5,7 +5,7 @@ folder, ``$LUNAR_ASCENT_SESSIONS`` or ``--sessions-dir`` override; :mod:`explore
 
     <utc-time>_<propellant>_s<seed>.rrd       the rerun recording (explorer/streaming.py)
     <utc-time>_<propellant>_s<seed>.json      settings, seed, status, best design, report
-    <utc-time>_<propellant>_s<seed>.ckpt.npz  the PSOGA checkpoint (resume)
+    <utc-time>_<propellant>_s<seed>.ckpt.npz  the optimiser's checkpoint (resume)
 
 Rules: a session name is reserved by creating its JSON exclusively (``O_EXCL``); a taken
 name gets a suffix ``-1``, ``-2``... so nothing is ever overwritten. The JSON is rewritten
@@ -37,7 +37,8 @@ import numpy as np
 
 from model.design import Design
 from model.propellants import PROPELLANTS
-from model.study import run_optimization, write_json_atomic
+from model.jsonio import write_json_atomic
+from model.study import run_optimization
 
 from .paths import EXAMPLE_PREFIX, example_sessions_dir, sessions_dir
 from .streaming import RerunStreamer

@@ -1,17 +1,19 @@
-"""Stream a PSOGA run to rerun (issue 6): one callback, used by ``lunar-ascent optimize
---rerun/--spawn`` and by the explorer's "Optimise" panel.
+"""Stream an optimisation run to rerun (issue 6): one callback, used by ``lunar-ascent
+optimize --rerun/--spawn`` and by the explorer's "Optimise" panel.
 
-:class:`RerunStreamer` is a per-iteration callback for :meth:`model.psoga.PSOGA.run` /
-:func:`model.study.run_optimization`. Each call logs, on the sequence timeline
+:class:`RerunStreamer` is a per-iteration callback for any optimiser's ``run``
+(:mod:`model.optim`) / :func:`model.study.run_optimization`; it reads only the generic
+fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequence timeline
 ``iteration`` plus the wall-clock timeline ``wall_time``:
 
 * ``convergence/*`` scalars: best cost, best lambda (payload ratio), mean and median cost
   of the batch, feasible share of the batch, evaluations, and the best design's terminal
   errors relative to the mission tolerances as ``log10(dh/tol_h)``, ``log10(dv/tol_v)``,
   ``log10(dtheta/tol_theta)`` (<= 0 means inside; the errors span decades);
-* ``particles/pso`` and ``particles/ga``: both populations in a 3-D projection of three
-  design variables scaled to [0, 1] (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost)
-  (PSO: viridis, larger points; GA: magma, smaller points) and ``particles/best``;
+* ``particles/<population>``: every population of the state (PSOGA: ``pso`` and ``ga``;
+  CMA-ES: ``cmaes``) in a 3-D projection of three design variables scaled to [0, 1]
+  (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost) (the first: viridis, larger
+  points; the second: magma, smaller points) and ``particles/best``;
 * only when the best design improved: that design is re-evaluated once with
   ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase)
   around the Moon (``scene/moon``) and the target orbit ring (``scene/target_orbit``) is
@@ -416,7 +418,7 @@ class RerunStreamer:
 
     # ---------------------------------------------------------------- per iteration
     def __call__(self, st) -> None:
-        """Log one :class:`model.psoga.IterationState`. Returns None (never stops the run)."""
+        """Log one :class:`model.optim.types.IterationState`. Returns None (never stops the run)."""
         with self._lock:
             if self.closed:
                 return None
@@ -477,13 +479,19 @@ class RerunStreamer:
         u = (c - lo) / max(hi - lo, 1e-9)
         return _colormap(0.2 + 0.8 * (1.0 - u), cmap)  # bright = low cost; skip the darkest fifth
 
+    _CLOUD_STYLES = (("viridis", 0.008), ("magma", 0.005))  # (colour map, radius) by population order
+
     def _log_cloud(self, st) -> None:
         cols = self._cloud_cols
-        allc = np.concatenate([st.pso_cost, st.ga_cost])
+        pops = [(name, p) for name, p in st.populations.items() if p.cost.size]
+        if not pops:
+            return
+        allc = np.concatenate([p.cost for _, p in pops])
         lo = math.log10(max(float(np.min(allc)), 1e-12))
         hi = math.log10(max(float(np.max(allc)), 1e-12))
-        for name, xs, cost, cmap, radius in (("pso", st.pso_x_scaled, st.pso_cost, "viridis", 0.008),
-                                             ("ga", st.ga_x_scaled, st.ga_cost, "magma", 0.005)):
+        for k, (name, pop) in enumerate(pops):
+            cmap, radius = self._CLOUD_STYLES[k % len(self._CLOUD_STYLES)]
+            xs, cost = pop.x_scaled, pop.cost
             n = xs.shape[0]
             stride = max(1, math.ceil(n / self.cloud_max_points))
             pts = xs[::stride][:, cols]

@@ -178,13 +178,33 @@ def evaluate_design(design: Design, mission: Mission = DEFAULT_MISSION, record: 
 
 
 class AscentProblem:
-    """The optimisation problem of Sec. 3.4 for the PSOGA (and pygmo) optimisers."""
+    """The optimisation problem of Sec. 3.4 (a propellant and a mission) as the generic
+    optimiser layer sees it (:class:`model.optim.types.Problem`: bounds and a batch
+    ``evaluate``); also the problem of pygmo in benchmarks/pygmo_compare.py."""
 
     def __init__(self, propellant: str, mission: Mission = DEFAULT_MISSION):
         self.propellant = propellant
         self.mission = mission
         self.lower, self.upper = DESIGN_SPACE.bounds(propellant)
         self.names = DESIGN_SPACE.names
+        self.infeasible_cost = mission.infeasible_cost
+
+    def __repr__(self):
+        return f"AscentProblem({self.propellant!r}, mission={'default' if self.mission == DEFAULT_MISSION else 'custom'})"
+
+    def environment(self) -> dict:
+        """Can this process evaluate the problem (a Dask worker's check,
+        :meth:`model.optim.backends.DaskEvaluator.check_workers`): ``ok`` when the
+        propellant's CEA table loads, else ``message`` says what is missing."""
+        from . import ASSETS_DIR
+        from .propellants import load_table
+
+        try:
+            load_table(self.propellant)
+        except (OSError, ValueError) as e:
+            return {"ok": False, "assets_dir": str(ASSETS_DIR),
+                    "message": f"no usable CEA table in {ASSETS_DIR} ({e}); set LUNAR_ASCENT_ASSETS"}
+        return {"ok": True, "assets_dir": str(ASSETS_DIR), "message": ""}
 
     def evaluate(self, x: np.ndarray):
         return _ProblemResult(evaluate(x, self.propellant, self.mission))

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from explorer import cli
-from model.cmaes import CMAES, CMAESOptions, is_cmaes_checkpoint
 from model.design import Design
 from model.evaluate import AscentProblem, evaluate
-from model.psoga import IterationState
+from model.optim.cmaes import CMAES, CMAESOptions
+from model.optim.checkpoint import read_header
+from model.optim.registry import checkpoint_algorithm, checkpoint_options
+from model.optim.types import IterationState
 from model.study import run_optimization
 
 
@@ -49,8 +51,10 @@ def test_sphere_improves_and_history_format():
     assert r.evaluations == 16 * 61 == sum(h["popsize"] for h in r.history)
     assert [h["iteration"] for h in r.history] == list(range(61))
     assert all(b <= a for a, b in zip([h["best_cost"] for h in r.history], [h["best_cost"] for h in r.history][1:]))
-    assert {"best_cost", "pso_best_cost", "ga_best_cost", "mean_cost", "median_cost", "feasible_share",
+    assert {"best_cost", "mean_cost", "median_cost", "feasible_share",
             "nonfinite", "wall_s", "eval_wall_s", "sigma"} <= set(r.history[-1])
+    # no PSOGA-only fields faked (issue 13)
+    assert not {"pso_best_cost", "ga_best_cost", "challengers_active"} & set(r.history[-1])
     assert p.calls == 61  # one evaluator call per iteration
 
 
@@ -81,17 +85,19 @@ def test_nan_costs_replaced_by_infeasible_cost():
     assert isinstance(st, IterationState)
     r = opt.run(20)
     assert r.nonfinite > 0
-    assert np.all(np.isfinite(st.pso_cost)) and np.any(st.pso_cost == 1.0e3)
+    pop = st.populations["cmaes"]
+    assert np.all(np.isfinite(pop.cost)) and np.any(pop.cost == 1.0e3)
     assert r.best_cost < 1e-2  # the NaN region does not break the search
-    assert st.ga_x.shape == (0, 5) and st.challenger_x is None and not st.challengers_active
+    assert list(st.populations) == ["cmaes"] and pop.x.shape == (16, 5)
+    assert set(st.extras) == {"sigma", "std_min", "std_max", "popsize", "restarts"}
 
 
 def test_resume_is_bitwise(tmp_path):
-    ck = tmp_path / "c.pkl"
+    ck = tmp_path / "c.npz"
     full = _run(Sphere(), seed=2, iterations=25)
     a = CMAES(Sphere(), CMAESOptions(popsize=16), seed=2)
     a.run(10, checkpoint_path=ck)
-    assert is_cmaes_checkpoint(ck)
+    assert read_header(ck)["algorithm"] == "cmaes"  # an explicit tag, not the file's first byte
     b = CMAES.from_checkpoint(ck, Sphere())
     assert b.iteration == 10
     r = b.run(15)
@@ -114,7 +120,7 @@ def test_real_problem_and_study_resume(tmp_path):
     """AscentProblem, via run_optimization: resumed run equals the uninterrupted one."""
     kw = dict(particles=12, seed=4, algorithm="cmaes")
     full = run_optimization("lox-wax", iterations=4, **kw)
-    ck = tmp_path / "ck.pkl"
+    ck = tmp_path / "ck.npz"
     part = run_optimization("lox-wax", iterations=2, checkpoint=ck, **kw)
     assert part["iterations"] == 2
     res = run_optimization("lox-wax", iterations=4, resume=ck)  # algorithm found from the file
@@ -145,13 +151,22 @@ def test_cli_cmaes_writes_valid_result(tmp_path, capsys):
 
 
 def test_budget_iterations_and_checkpoint_popsize(tmp_path):
-    from model.cmaes import budget_iterations, cmaes_checkpoint_popsize
+    from model.optim.cmaes import budget_iterations
 
     assert budget_iterations(2000, 2000 * 201) == 200  # PSOGA's default budget
     assert budget_iterations(1000, 2000 * 201) == 401
     assert budget_iterations(500, 2000 * 201) == 803
     with pytest.raises(ValueError, match="popsize"):
         budget_iterations(0, 100)
-    ck = tmp_path / "c.pkl"
+    ck = tmp_path / "c.npz"
     CMAES(Sphere(), CMAESOptions(popsize=9), seed=0).run(1, checkpoint_path=ck)
-    assert cmaes_checkpoint_popsize(ck) == 9
+    assert checkpoint_algorithm(ck).name == "cmaes" and checkpoint_options(ck).popsize == 9
+    # a PSOGA reader refuses it by its tag, naming both algorithms
+    from model.optim.psoga import PSOGA
+
+    with pytest.raises(ValueError, match="'cmaes', not 'psoga'"):
+        PSOGA.from_checkpoint(ck, Sphere())
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"\x80\x04 not a checkpoint")
+    with pytest.raises(ValueError, match="not a lunar-ascent checkpoint"):
+        checkpoint_algorithm(junk)

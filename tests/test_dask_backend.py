@@ -1,4 +1,4 @@
-"""Evaluation backends (model/backends.py, explorer/backend_cli.py; issue 7).
+"""Evaluation backends (model/optim/backends.py, explorer/backend_cli.py; issue 7).
 
 One local Dask cluster of two single-threaded worker processes serves the module. The
 reference is always the in-process evaluation with the same chunk boundaries; whether
@@ -13,10 +13,13 @@ import os
 import numpy as np
 import pytest
 
-from model.backends import (DaskEvaluator, InProcessEvaluator, RunTask, check_rowwise, chunk_slices,
-                            concatenate_chunks, evaluate_chunk, run_many, run_psoga_task)
 from model.evaluate import AscentProblem
-from model.psoga import PSOGA, EvalResult, PSOGAOptions
+from model.mission import Mission
+from model.optim.backends import (DaskEvaluator, InProcessEvaluator, check_rowwise, chunk_slices,
+                                  concatenate_chunks, evaluate_chunk, run_many)
+from model.optim.psoga import PSOGA, PSOGAOptions
+from model.optim.types import EvalResult
+from model.study import RunTask, run_study_task
 
 distributed = pytest.importorskip("distributed")
 
@@ -42,8 +45,9 @@ def _same_run(a, b):
 
 @pytest.fixture(scope="module")
 def cluster():
-    lc = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None, host="127.0.0.1")
+    # no dashboard, and the scheduler's HTTP server on a free port (its default is 8787)
+    lc = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None,
+                                  host="127.0.0.1", scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     client = distributed.Client(lc)
     client.wait_for_workers(2)
     pids = set(client.run(os.getpid).values())
@@ -101,19 +105,19 @@ def test_concatenate_rejects_mismatched_chunks():
         evaluate_chunk(type("P", (), {"evaluate": lambda self, x: np.zeros(len(x) + 1)})(), np.zeros((2, 3)))
 
 
-def test_dask_evaluator_bad_arguments():
+def test_dask_evaluator_bad_arguments(problem):
     with pytest.raises(ValueError, match="exactly one"):
-        DaskEvaluator(PROPELLANT)
+        DaskEvaluator(problem)
     with pytest.raises(ValueError, match="exactly one"):
-        DaskEvaluator(PROPELLANT, address="tcp://127.0.0.1:1", workers=2)
+        DaskEvaluator(problem, address="tcp://127.0.0.1:1", workers=2)
     with pytest.raises(ValueError, match="chunk_size"):
-        DaskEvaluator(PROPELLANT, workers=1, chunk_size=0)
+        DaskEvaluator(problem, workers=1, chunk_size=0)
     with pytest.raises(ValueError, match="retries"):
-        DaskEvaluator(PROPELLANT, workers=1, retries=-1)
-    with pytest.raises(ValueError, match="propellant"):
-        DaskEvaluator("lox-kerosene", workers=1)
+        DaskEvaluator(problem, workers=1, retries=-1)
+    with pytest.raises(ValueError, match="problem object"):  # a propellant string is not a problem
+        DaskEvaluator(PROPELLANT, workers=1)
     with pytest.raises(ValueError, match="workers"):
-        DaskEvaluator(PROPELLANT, workers=0)
+        DaskEvaluator(problem, workers=0)
 
 
 def test_model_evaluate_is_rowwise(problem):
@@ -138,8 +142,8 @@ def test_chunks_spread_over_both_workers(cluster):
     _, client = cluster
     with DaskEvaluator(PidProblem(), client=client, chunk_size=1) as ev:
         assert ev.n_workers == 2
-        env = ev.check_workers()
-        assert all(e["assets_ok"] for e in env.values())
+        env = ev.check_workers()  # a problem without environment(): only the version is checked
+        assert all(e["ok"] for e in env.values())
         pids = set(ev(np.zeros((40, 2))).cost.astype(int).tolist())
     assert len(pids) == 2 and os.getpid() not in pids
     assert client.status == "running"  # a client we passed in is not closed
@@ -150,6 +154,8 @@ def test_dask_two_workers_identical_to_inprocess(cluster, problem):
     _, client = cluster
     ref = _run(problem, InProcessEvaluator(problem, chunk_size=6))
     with DaskEvaluator(problem, client=client, chunk_size=6) as ev:
+        # the ascent problem's own check ran on every worker: the CEA tables are found there
+        assert all(e["ok"] and e["assets_dir"] for e in ev.check_workers().values())
         res = _run(problem, ev)
         assert ev.batches == 4  # iteration 0 + 3 updates
     _same_run(res, ref)
@@ -195,29 +201,23 @@ def test_worker_death_mid_run_gives_identical_result(cluster, tmp_path):
 
 
 def test_run_many_matches_local_runs(cluster):
+    """Tasks carry their algorithm and mission to the worker (issue 13)."""
     _, client = cluster
+    heavy = Mission(payload=600.0)
     tasks = [RunTask(PROPELLANT, particles=12, seed=0, iterations=2),
-             RunTask(PROPELLANT, particles=20, seed=1, iterations=2),
-             RunTask(PROPELLANT, particles=12, seed=2, iterations=2, options={"inertia": 0.7})]
-    remote = run_many(tasks, client)
-    local = [run_psoga_task(t) for t in tasks]
+             RunTask(PROPELLANT, particles=20, seed=1, iterations=2, mission=heavy),
+             RunTask(PROPELLANT, particles=12, seed=2, iterations=2, options={"inertia": 0.7}),
+             RunTask(PROPELLANT, particles=8, seed=2, iterations=2, algorithm="cmaes")]
+    remote = run_many(tasks, client, runner=run_study_task)
+    local = [run_study_task(t) for t in tasks]
     for r, l, t in zip(remote, local, tasks):
-        assert (r["particles"], r["seed"]) == (t.particles, t.seed)  # in task order
-        assert r["best_x"] == l["best_x"] and r["best_cost"] == l["best_cost"]
+        st = r["settings"]
+        assert (st["particles"], st["seed"], st["algorithm"]) == (t.particles, t.seed, t.algorithm)  # in order
+        assert st["mission"] == t.mission.to_dict()
+        assert r["design"] == l["design"] and r["best_cost"] == l["best_cost"]
         assert _history(argparse.Namespace(history=r["history"])) == _history(argparse.Namespace(history=l["history"]))
-    assert remote[0]["best_x"] != remote[2]["best_x"]
-
-
-def test_run_many_with_the_study_runner(cluster):
-    from model.backends import run_study_task
-
-    _, client = cluster
-    task = RunTask(PROPELLANT, particles=12, seed=3, iterations=1)
-    (remote,) = run_many([task], client, runner=run_study_task)
-    local = run_study_task(task)
-    assert remote["format"] == local["format"] and remote["settings"]["seed"] == 3
-    assert remote["best_cost"] == local["best_cost"] and remote["design"] == local["design"]
-    assert _history(argparse.Namespace(history=remote["history"])) == _history(argparse.Namespace(history=local["history"]))
+    assert remote[1]["settings"]["mission"]["payload"] == 600.0
+    assert remote[0]["design"] != remote[2]["design"]
 
 
 def _failing_runner(task):
@@ -320,7 +320,7 @@ def test_optimize_cli_on_dask_writes_the_in_process_result(cluster, tmp_path):
 
 def test_sensitivity_study_on_the_cluster_equals_in_process(cluster):
     """Issue 7: the Fig. 8 study runs its (particle count, seed) runs as independent tasks."""
-    from model.study import sensitivity
+    from model.sensitivity import sensitivity
 
     _, client = cluster
     here = sensitivity(PROPELLANT, [12, 16], [0, 1], 2)
@@ -328,3 +328,8 @@ def test_sensitivity_study_on_the_cluster_equals_in_process(cluster):
     assert [(r["particles"], r["seed"]) for r in there["runs"]] == [(12, 0), (12, 1), (16, 0), (16, 1)]
     assert [r["curve_best_cost"] for r in there["runs"]] == [r["curve_best_cost"] for r in here["runs"]]
     assert [r["lambda"] for r in there["runs"]] == [r["lambda"] for r in here["runs"]]
+    # the mission travels with each task (the cluster path used to refuse a non-default one)
+    heavy = Mission(payload=600.0)
+    here = sensitivity(PROPELLANT, [12], [0], 1, mission=heavy)
+    there = sensitivity(PROPELLANT, [12], [0], 1, mission=heavy, client=client)
+    assert there["mission"]["payload"] == 600.0 and there["runs"][0]["lambda"] == here["runs"][0]["lambda"]

@@ -94,13 +94,17 @@ def test_resume_equals_uninterrupted(tmp_path):
 
 def test_stop_writes_a_stopped_result(tmp_path, monkeypatch):
     """Ctrl-C (SIGINT) during a run: the run ends after that iteration, result written."""
-    def hooks(args):
-        def interrupt(st):
-            if st.iteration == 1:
-                os.kill(os.getpid(), signal.SIGINT)
-        return [interrupt], None
+    def interrupting_backend(args, problem):
+        calls = []
 
-    monkeypatch.setattr(cmd_optimize, "build_run_hooks", hooks)
+        def evaluate(x):  # the signal arrives while iteration 1 is evaluated
+            calls.append(len(x))
+            if len(calls) == 2:
+                os.kill(os.getpid(), signal.SIGINT)
+            return problem.evaluate(x)
+        return evaluate
+
+    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", interrupting_backend)
     rc, out = _optimize(tmp_path, "stopped", iterations=50)
     assert rc == 0
     res = json.loads((out / "result.json").read_text())

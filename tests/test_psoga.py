@@ -11,9 +11,9 @@ import threading
 import numpy as np
 import pytest
 
-from model.psoga import (
-    CHECKPOINT_FORMAT, EvalResult, IterationState, PSOGA, PSOGAOptions, Problem, subgroup_sizes,
-)
+from model.optim.checkpoint import CHECKPOINT_FORMAT
+from model.optim.psoga import PSOGA, PSOGAOptions, subgroup_sizes
+from model.optim.types import EvalResult, IterationState, Problem
 
 
 # ------------------------------------------------------------------ synthetic problems
@@ -202,9 +202,9 @@ def test_nonfinite_rows_replaced_and_counted():
     assert res.nonfinite == p.n_bad
     assert res.history[-1]["nonfinite"] == p.n_bad
     for s in states:
-        assert np.all(np.isfinite(s.pso_cost)) and np.all(np.isfinite(s.ga_cost))
-        bad = (s.pso_x[:, 0] > 1.0) | (s.pso_x[:, 1] < -2.0)
-        assert np.all(s.pso_cost[bad] == 1e6) and np.all(s.pso_cost[~bad] < 1e6)
+        assert np.all(np.isfinite(s.populations["pso"].cost)) and np.all(np.isfinite(s.populations["ga"].cost))
+        bad = (s.populations["pso"].x[:, 0] > 1.0) | (s.populations["pso"].x[:, 1] < -2.0)
+        assert np.all(s.populations["pso"].cost[bad] == 1e6) and np.all(s.populations["pso"].cost[~bad] < 1e6)
     assert res.best_cost < 1.0  # the optimum region (0,0,0) evaluates fine
     assert res.best_x[0] <= 1.0 and res.best_x[1] >= -2.0
 
@@ -215,9 +215,9 @@ def test_nan_cost_from_problem_attribute():
     opt = PSOGA(p, small(), seed=0)
     assert opt.nan_cost == 321.0
     st = opt.step()
-    bad = (st.pso_x[:, 0] > 1.0) | (st.pso_x[:, 1] < -2.0)
+    bad = (st.populations["pso"].x[:, 0] > 1.0) | (st.populations["pso"].x[:, 1] < -2.0)
     assert bad.any()
-    assert np.all(st.pso_cost[bad] == 321.0)
+    assert np.all(st.populations["pso"].cost[bad] == 321.0)
 
 
 def test_evaluator_error_propagates_and_leaves_state_unchanged():
@@ -291,10 +291,10 @@ def test_callback_once_per_iteration_with_increasing_evaluations():
     ev = [s.evaluations for s in states]
     assert ev[0] == 60 and all(b - a in (60, 62) for a, b in zip(ev, ev[1:]))
     s = states[-1]
-    assert s.pso_x.shape == (30, 5) and s.ga_x.shape == (30, 5)
-    np.testing.assert_allclose(s.pso_x, -5.12 + 10.24 * s.pso_x_scaled, rtol=0, atol=1e-12)
-    assert s.best_cost == min(s.pso_best_cost, s.ga_best_cost)
-    assert s.mean_cost == pytest.approx(np.mean(np.r_[s.pso_cost, s.ga_cost]))
+    assert s.populations["pso"].x.shape == (30, 5) and s.populations["ga"].x.shape == (30, 5)
+    np.testing.assert_allclose(s.populations["pso"].x, -5.12 + 10.24 * s.populations["pso"].x_scaled, rtol=0, atol=1e-12)
+    assert s.best_cost == min(s.extras["pso_best_cost"], s.extras["ga_best_cost"])
+    assert s.mean_cost == pytest.approx(np.mean(np.r_[s.populations["pso"].cost, s.populations["ga"].cost]))
     assert res.evaluations == ev[-1]
 
 
@@ -329,8 +329,8 @@ def test_challengers_created_after_four_stalled_iterations():
     # iterations 1..4 do not improve -> challengers in iteration 5 (2 extra evaluations)
     created = [s.iteration for a, s in zip(states, states[1:]) if s.evaluations - a.evaluations == 62]
     assert created[0] == 5
-    assert states[5].challengers_active and states[5].challenger_x.shape == (2, 5)
-    assert not states[4].challengers_active
+    assert states[5].extras["challengers_active"] and states[5].extras["challenger_x"].shape == (2, 5)
+    assert not states[4].extras["challengers_active"]
     assert created == [5, 10]  # lifespan 4, then stall counted afresh
 
 
@@ -343,7 +343,7 @@ def test_leaders_and_kick_applied_to_the_right_subsets():
                                random_coefficients="per_particle", velocity_clamp=None)
     x0 = opt.pso_x.copy()
     st = opt.step()  # iteration 5 creates challengers
-    assert st.challengers_active
+    assert st.extras["challengers_active"]
     v = opt.pso_v
     ch = opt.ch_x
 

@@ -1,6 +1,6 @@
 """CMA-ES alternative to PSOGA, on the same problem interface, batches and hooks.
 
-The paper optimises with PSOGA (Sec. 4.1, :mod:`model.psoga`). On our model pygmo's CMA-ES
+The paper optimises with PSOGA (Sec. 4.1, :mod:`model.optim.psoga`). On our model pygmo's CMA-ES
 reaches better optima from random starts with the same evaluation budget
 (docs/benchmarks.md, "PSOGA against pygmo"), so CMA-ES is kept available as an option
 (``lunar-ascent optimize --algorithm cmaes``). This module wraps pycma (package ``cma``,
@@ -8,10 +8,11 @@ Hansen's reference implementation) in an ask/tell loop so that:
 
 * every generation is ONE evaluator call of ``popsize`` rows (a parallel backend sees the
   same large batches as with PSOGA);
-* :meth:`CMAES.step` returns a :class:`model.psoga.IterationState` (the CMA-ES population in
-  the ``pso_*`` fields, empty ``ga_*`` fields), so the progress bar, the rerun streaming and
-  any other per-iteration callback work unchanged;
-* :meth:`CMAES.run` returns a :class:`model.psoga.OptimizeResult` with PSOGA's history format.
+* :meth:`CMAES.step` returns the generic :class:`model.optim.types.IterationState` (its one
+  population under the name ``"cmaes"``, the step sizes in ``extras``), so the progress
+  bar, the rerun streaming and any other per-iteration callback work unchanged;
+* :meth:`CMAES.run` returns a :class:`model.optim.types.OptimizeResult` whose history has the
+  generic keys plus ``sigma``, ``std_min``, ``std_max``, ``popsize`` and ``restarts``.
 
 Search space: the unit box [0, 1]^d, scaled to physical units at evaluation (as PSOGA);
 bounds by pycma's ``bounds = [0, 1]`` (its default ``BoundTransform``: sampled points are
@@ -27,9 +28,10 @@ Determinism: pycma samples with its option ``randn`` (default ``np.random.randn`
 it instead the bound ``randn`` of this optimiser's own ``numpy.random.RandomState(seed)``
 and ``seed = nan`` (pycma then never touches the global state). Our own draws (the random
 initial population, restart means) come from a ``numpy.random.Generator(PCG64(seed))``.
-Same seed, options and costs give bitwise the same run; a checkpoint pickles the pycma
-object together with that RandomState (one pickle, so the bound ``randn`` still points to
-it after loading), and a resumed run continues bitwise identically (tested).
+Same seed, options and costs give bitwise the same run; a checkpoint (the common container
+of :mod:`model.optim.checkpoint`) holds the pycma object pickled together with that
+RandomState (one pickle, so the bound ``randn`` still points to it after loading), and a
+resumed run continues bitwise identically (tested).
 """
 from __future__ import annotations
 
@@ -39,20 +41,14 @@ import pickle
 import time
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from .psoga import IterationState, Problem, _scalar
-from .atomic import atomic_write
 from .stepper import OptionsMixin, SteppingOptimizer
+from .types import IterationState, Population, Problem, json_scalar
 
-__all__ = ["CMAES", "CMAESOptions", "CHECKPOINT_FORMAT", "budget_iterations", "cmaes_checkpoint_popsize",
-           "is_cmaes_checkpoint"]
-
-#: Version tag written into every checkpoint (bumped on incompatible changes).
-CHECKPOINT_FORMAT = "cmaes-checkpoint-1"
+__all__ = ["CMAES", "CMAESOptions", "budget_iterations"]
 
 _X0_MODES = ("random_best", "center")
 
@@ -111,12 +107,6 @@ class CMAESOptions(OptionsMixin):
 
 
 
-def is_cmaes_checkpoint(path: str | os.PathLike) -> bool:
-    """True if ``path`` starts like a pickle (a CMA-ES checkpoint), False for PSOGA's .npz (zip)."""
-    with open(path, "rb") as f:
-        return f.read(1) == b"\x80"
-
-
 def budget_iterations(popsize: int, evaluations: int) -> int:
     """Iterations K after iteration 0 such that ``popsize * (K + 1)`` is closest to
     ``evaluations`` (at least 0): the same budget with another population."""
@@ -125,16 +115,8 @@ def budget_iterations(popsize: int, evaluations: int) -> int:
     return max(0, int(round(evaluations / popsize)) - 1)
 
 
-def cmaes_checkpoint_popsize(path: str | os.PathLike) -> int:
-    """The initial population (``options.popsize``) recorded in a CMA-ES checkpoint."""
-    if not is_cmaes_checkpoint(path):
-        raise ValueError(f"checkpoint path = {str(path)!r} is not a CMA-ES checkpoint")
-    with open(path, "rb") as f:
-        return int(pickle.load(f)["options"]["popsize"])
-
-
 class CMAES(SteppingOptimizer):
-    """CMA-ES (pycma ask/tell) on a :class:`model.psoga.Problem`, PSOGA-compatible interface.
+    """CMA-ES (pycma ask/tell) on a :class:`model.optim.types.Problem`, the stepper's interface.
 
     Parameters
     ----------
@@ -146,13 +128,13 @@ class CMAES(SteppingOptimizer):
         Replaces ``problem.evaluate`` (e.g. a parallel backend); must be row-wise.
     """
 
+    ALGORITHM = "cmaes"
+    OPTIONS = CMAESOptions
+
     def __init__(self, problem: Problem, options: CMAESOptions | None = None, seed: int = 0,
                  evaluator: Callable[[np.ndarray], Any] | None = None):
-        self.options = options if options is not None else CMAESOptions()
-        if not isinstance(self.options, CMAESOptions):
-            raise ValueError(f"options = {self.options!r} is not a CMAESOptions")
+        self._setup(problem, options, seed, evaluator, min_dims=2)  # pycma needs d >= 2
         o = self.options
-        self._setup(problem, seed, evaluator, o.nan_cost, min_dims=2)  # pycma needs d >= 2
 
         self.rng = np.random.Generator(np.random.PCG64(self.seed))
         self._rs = np.random.RandomState(self.seed)  # pycma's sampling generator (module doc)
@@ -173,11 +155,6 @@ class CMAES(SteppingOptimizer):
         self._last_state: IterationState | None = None
 
     # ---------------------------------------------------------------- helpers
-    def to_physical(self, u: np.ndarray) -> np.ndarray:
-        """Unit box -> physical units; clipped so rounding never leaves the bounds."""
-        x = self.lower + np.asarray(u, float) * (self.upper - self.lower)
-        return np.clip(x, self.lower, self.upper)
-
     def _new_strategy(self, mean: np.ndarray):
         import cma  # imported here: PSOGA users do not need the package
 
@@ -190,33 +167,6 @@ class CMAES(SteppingOptimizer):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
             self.es = cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), o.sigma0, opts)
-
-    def evaluate_batch(self, x: np.ndarray) -> tuple[np.ndarray, dict, int]:
-        """Evaluate physical designs x (N, d): (cost (N,) finite, info, n_nonfinite).
-        Non-finite costs become ``nan_cost``; evaluator exceptions propagate with a note."""
-        n = x.shape[0]
-        try:
-            res = self._evaluator(x)
-        except Exception as e:  # noqa: BLE001 - re-raised unchanged, with context
-            e.add_note(f"CMAES: the evaluator raised on a batch of {n} designs at iteration "
-                       f"{self.iteration + 1} (seed {self.seed}); the optimiser state is unchanged")
-            raise
-        if hasattr(res, "cost"):
-            cost = np.asarray(res.cost, dtype=float)
-            info = getattr(res, "info", None) or {}
-        else:
-            cost, info = np.asarray(res, dtype=float), {}
-        if cost.shape != (n,):
-            raise ValueError(f"evaluator returned cost of shape {cost.shape}; expected ({n},)")
-        info = {k: np.asarray(v) for k, v in dict(info).items()}
-        for k, v in info.items():
-            if v.shape != (n,):
-                raise ValueError(f"evaluator info[{k!r}] has shape {v.shape}; expected ({n},)")
-        bad = ~np.isfinite(cost)
-        nbad = int(bad.sum())
-        if nbad:
-            cost = np.where(bad, self.nan_cost, cost)
-        return cost, info, nbad
 
     # ---------------------------------------------------------------- iterations
     def step(self) -> IterationState:
@@ -259,7 +209,7 @@ class CMAES(SteppingOptimizer):
         i = int(np.argmin(cost))
         if cost[i] < self.best_cost:
             self.best_cost, self.best_x = float(cost[i]), u[i].copy()
-            self.best_info = {k: _scalar(v[i]) for k, v in info.items()}
+            self.best_info = {k: json_scalar(v[i]) for k, v in info.items()}
         if not tell:  # random_best: the mean starts at the best random design
             self._new_strategy(u[i])
         self.pop_x, self.pop_cost = u, cost
@@ -270,7 +220,7 @@ class CMAES(SteppingOptimizer):
         return self._finish_iteration(info, t0, t_eval)
 
     def _finish_iteration(self, info: dict, t0: float, t_eval: float) -> IterationState:
-        feas = float(np.mean(info["feasible"].astype(bool))) if "feasible" in info else None
+        feas = self._feasible_share(info)
         dt = time.perf_counter() - t0
         self.wall_s += dt
         sigma = float(self.es.sigma) if self.es is not None else float(self.options.sigma0)
@@ -279,70 +229,52 @@ class CMAES(SteppingOptimizer):
         stds = np.asarray(self.es.stds, float) if self.es is not None else np.full(self.d, sigma)
         rec = dict(
             iteration=self.iteration, evaluations=self.evaluations, best_cost=self.best_cost,
-            pso_best_cost=self.best_cost, ga_best_cost=math.inf,
             mean_cost=float(np.mean(self.pop_cost)), median_cost=float(np.median(self.pop_cost)),
-            feasible_share=feas, nonfinite=self.nonfinite, challengers_active=False,
-            wall_s=self.wall_s, eval_wall_s=t_eval,
+            feasible_share=feas, nonfinite=self.nonfinite, wall_s=self.wall_s, eval_wall_s=t_eval,
             sigma=sigma, std_min=float(stds.min()), std_max=float(stds.max()),
             popsize=int(self.pop_x.shape[0]), restarts=self.restarts_done,
         )
         if "lambda" in self.best_info:
             rec["best_lambda"] = self.best_info["lambda"]
         self.history.append(rec)
-        empty = np.zeros((0, self.d))
         st = IterationState(
             iteration=self.iteration, evaluations=self.evaluations,
             best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), pso_best_cost=self.best_cost, ga_best_cost=math.inf,
-            mean_cost=rec["mean_cost"], median_cost=rec["median_cost"], feasible_share=feas,
-            nonfinite=self.nonfinite, pso_x_scaled=self.pop_x.copy(), pso_x=self.to_physical(self.pop_x),
-            pso_cost=self.pop_cost.copy(), ga_x_scaled=empty, ga_x=empty.copy(), ga_cost=np.full(0, math.inf),
-            challengers_active=False, challenger_x=None, pso_stall=0, ga_stall=0,
+            best_info=dict(self.best_info), mean_cost=rec["mean_cost"], median_cost=rec["median_cost"],
+            feasible_share=feas, nonfinite=self.nonfinite,
+            populations={"cmaes": Population(self.pop_x.copy(), self.to_physical(self.pop_x), self.pop_cost.copy())},
             wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
+            extras=dict(sigma=sigma, std_min=rec["std_min"], std_max=rec["std_max"], popsize=rec["popsize"],
+                        restarts=self.restarts_done),
         )
         self._last_state = st
         return st
 
     # ---------------------------------------------------------------- checkpoints
-    _STATE = ("seed", "d", "lower", "upper", "popsize", "restarts_done", "initialized", "iteration",
-              "evaluations", "nonfinite", "wall_s", "history", "best_x", "best_cost", "best_info",
-              "pop_x", "pop_cost", "es")
+    _SCALARS = ("popsize", "restarts_done", "iteration", "evaluations", "nonfinite", "wall_s", "best_cost")
+    _ARRAYS = ("best_x", "pop_x", "pop_cost")
 
-    def save_checkpoint(self, path: str | os.PathLike) -> Path:
-        """Pickle the complete state (the ``cma.CMAEvolutionStrategy`` object, both
-        generators, counters, bests, history) atomically: temporary file, fsync, os.replace.
-        Only load checkpoints you wrote: unpickling runs code."""
-        if not self.initialized:
-            raise ValueError("nothing to checkpoint: the optimiser has not run an iteration")
-        path = Path(path)
-        data = dict(format=CHECKPOINT_FORMAT, options=self.options.to_dict(),
-                    rs=self._rs, rng=self.rng.bit_generator.state,
-                    **{k: getattr(self, k) for k in self._STATE})
-        return atomic_write(path, lambda f: pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL))
+    def _checkpoint_state(self) -> tuple[dict, dict]:
+        """Counters, bests, history and the PCG64 state in the header; the pycma strategy
+        and its RandomState as ONE pickle (array ``strategy``, uint8), so the strategy's
+        bound ``randn`` still points to that generator after loading. Only load checkpoints
+        you wrote: unpickling runs code."""
+        meta = dict(rng=self.rng.bit_generator.state, best_info=self.best_info, history=self.history,
+                    **{k: getattr(self, k) for k in self._SCALARS})
+        blob = pickle.dumps((self.es, self._rs), protocol=pickle.HIGHEST_PROTOCOL)
+        arrays = {k: getattr(self, k) for k in self._ARRAYS}
+        arrays["strategy"] = np.frombuffer(blob, dtype=np.uint8)
+        return meta, arrays
 
-    @classmethod
-    def from_checkpoint(cls, path: str | os.PathLike, problem: Problem,
-                        evaluator: Callable[[np.ndarray], Any] | None = None) -> "CMAES":
-        """Rebuild an optimiser from :meth:`save_checkpoint`; it continues bitwise identically."""
-        path = Path(path)
-        if not path.exists():
-            raise ValueError(f"checkpoint path = {str(path)!r} does not exist")
-        if not is_cmaes_checkpoint(path):
-            raise ValueError(f"checkpoint path = {str(path)!r} is not a CMA-ES checkpoint (a PSOGA .npz?)")
-        with open(path, "rb") as f:
-            data = pickle.load(f)
-        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"checkpoint format = {data.get('format') if isinstance(data, dict) else None!r}; "
-                             f"expected {CHECKPOINT_FORMAT!r}")
-        self = cls(problem, CMAESOptions.from_dict(data["options"]), seed=data["seed"], evaluator=evaluator)
-        if not (np.array_equal(self.lower, data["lower"]) and np.array_equal(self.upper, data["upper"])):
-            raise ValueError(f"problem bounds (lower = {self.lower}, upper = {self.upper}) differ from the "
-                             f"checkpoint's (lower = {data['lower']}, upper = {data['upper']})")
-        for k in cls._STATE:
-            setattr(self, k, data[k])
-        self._rs = data["rs"]  # the object the loaded strategy's randn is bound to
+    def _restore(self, meta: dict, arrays: dict, path) -> None:
+        for k in self._SCALARS:
+            setattr(self, k, meta[k])
+        for k in self._ARRAYS:
+            setattr(self, k, arrays[k])
+        self.best_info = meta["best_info"]
+        self.history = meta["history"]
+        self.es, self._rs = pickle.loads(arrays["strategy"].tobytes())
         if self.es is not None and getattr(self.es.opts["randn"], "__self__", None) is not self._rs:
             raise ValueError(f"checkpoint path = {str(path)!r}: its CMA-ES sampler is not bound to its "
                              "generator (written by another version?)")
-        self.rng.bit_generator.state = data["rng"]
-        return self
+        self.rng.bit_generator.state = meta["rng"]

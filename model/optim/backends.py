@@ -1,9 +1,11 @@
-"""Evaluation backends for the PSOGA optimiser: in-process numpy or a Dask cluster.
+"""Evaluation backends for the optimisers: in-process numpy or a Dask cluster.
 
-The optimiser (:class:`model.psoga.PSOGA`) makes one batch of N designs per iteration
+An optimiser (:mod:`model.optim.registry`) makes one batch of N designs per iteration
 (paper Sec. 4.1; N = 10,000 in Sec. 5) and hands it to an *evaluator*, a callable
 ``x (N, d) -> result`` with ``.cost (N,)`` and ``.info`` (dict of (N,) arrays). This
-module provides two:
+module provides two, both built on a *problem object* (anything with ``lower``,
+``upper`` and ``evaluate(x)``, :class:`model.optim.types.Problem`); it never imports the
+physics:
 
 * :class:`InProcessEvaluator` - the default: the problem's vectorised ``evaluate`` in
   this process, optionally in row chunks (bounded memory).
@@ -19,23 +21,21 @@ problem is *row-wise* (a design's result does not depend on the other rows of it
 batch, bit for bit); :func:`check_rowwise` tests that. See docs/cluster.md for the
 state of :func:`model.evaluate.evaluate` in this respect.
 
-:func:`run_many` runs whole, independent optimisations (the (particle count, seed)
-grid of the Fig. 8 sensitivity study) as one task each on a cluster.
+:func:`run_many` runs whole, independent tasks (e.g. the (particle count, seed) grid of
+the Fig. 8 sensitivity study, :func:`model.study.run_study_task`) as one Dask task each.
 
 Dask is an optional dependency (``pip install lunar-ascent[cluster]``): it is imported
 only inside :class:`DaskEvaluator` and :func:`run_many`, so ``model`` works without it.
 """
 from __future__ import annotations
 
-import json
 import os
 import weakref
-from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .psoga import EvalResult
+from .types import EvalResult
 
 #: Rows per Dask task. 1,000 designs (128 kB of inputs) take ~0.1-0.3 s to evaluate,
 #: long enough to hide the ~ms per-task scheduling cost and short enough that a lost
@@ -126,7 +126,7 @@ class InProcessEvaluator:
     Parameters
     ----------
     problem : object with ``evaluate(x (N, d)) -> result``
-        E.g. :class:`model.evaluate.AscentProblem`.
+        E.g. :class:`model.evaluate.AscentProblem` (propellant and mission).
     chunk_size : int or None
         None (default): one call for the whole batch (fastest). An integer: rows per
         call, with the same boundaries :class:`DaskEvaluator` uses, which bounds memory
@@ -168,37 +168,28 @@ def _import_distributed():
     return distributed
 
 
-def _resolve_problem(problem_or_propellant):
-    if isinstance(problem_or_propellant, str):
-        from .evaluate import AscentProblem  # the model's own problem, by propellant name
-
-        return AscentProblem(problem_or_propellant)
-    if not callable(getattr(problem_or_propellant, "evaluate", None)):
-        raise ValueError(f"problem_or_propellant = {problem_or_propellant!r} is not allowed; "
-                         "expected a propellant name (e.g. 'lox-wax') or an object with evaluate(x)")
-    return problem_or_propellant
+def _check_problem(problem):
+    if isinstance(problem, str) or not callable(getattr(problem, "evaluate", None)):
+        raise ValueError(f"problem = {problem!r} is not allowed; expected a problem object with evaluate(x), "
+                         "e.g. model.evaluate.AscentProblem(propellant, mission)")
+    return problem
 
 
-def _worker_environment() -> dict:
-    """Run on each worker: can it import ``model``, which version, are the assets there."""
-    import importlib
+def _worker_environment(problem=None) -> dict:
+    """Run on each worker: Python, pid, the ``lunar-ascent`` version, and whatever the
+    problem's optional ``environment()`` reports (``ok``: can it evaluate here, ``message``
+    if not; e.g. whether the worker finds the model's data files)."""
     import os
     import sys
 
-    out = {"python": sys.version.split()[0], "pid": os.getpid()}
-    try:
-        m = importlib.import_module("model")
-        out["model_file"] = getattr(m, "__file__", None)
-        out["assets_dir"] = str(m.ASSETS_DIR)
-        out["assets_ok"] = bool(m.ASSETS_DIR.is_dir() and any(m.ASSETS_DIR.glob("cea_*.npz")))
-    except Exception as e:  # noqa: BLE001 - reported to the client, not raised here
-        out["error"] = f"{type(e).__name__}: {e}"
-    try:
-        from importlib.metadata import version
-
-        out["version"] = version("lunar-ascent")
-    except Exception:  # noqa: BLE001 - not pip-installed: version unknown
-        out["version"] = None
+    out = {"python": sys.version.split()[0], "pid": os.getpid(), "ok": True, "message": ""}
+    check = getattr(problem, "environment", None)
+    if callable(check):
+        try:
+            out.update(check())
+        except Exception as e:  # noqa: BLE001 - reported to the client, not raised here
+            out.update(ok=False, message=f"{type(e).__name__}: {e}")
+    out["version"] = _local_version()
     out["numpy"] = np.__version__
     # set by Dask's nanny by default; ~30 % slower evaluation (docs/cluster.md)
     out["malloc_trim_threshold"] = os.environ.get("MALLOC_TRIM_THRESHOLD_")
@@ -236,9 +227,9 @@ class DaskEvaluator:
 
     Parameters
     ----------
-    problem_or_propellant : str or problem
-        A propellant name (``"lox-wax"``, ...: :class:`model.evaluate.AscentProblem`) or
-        any picklable object with ``evaluate(x)``. It travels with every task (an
+    problem : problem object
+        Any picklable object with ``lower``, ``upper`` and ``evaluate(x)`` (e.g.
+        :class:`model.evaluate.AscentProblem`). It travels with every task (an
         AscentProblem pickles to ~1.2 kB), so a restarted worker needs no state.
     client : distributed.Client, optional
         Use this client (it is not closed by :meth:`close`).
@@ -255,8 +246,10 @@ class DaskEvaluator:
         whose *worker died* is re-run by the scheduler anyway, up to its
         ``distributed.scheduler.allowed-failures`` (3 by default) lost workers.
     check_workers : bool
-        On connection, check that every worker imports ``model`` with the shipped CEA
-        tables and the same ``lunar-ascent`` version as this process (ValueError if not).
+        On connection, check that every worker loads the problem, that its optional
+        ``environment()`` reports ``ok`` there (the ascent problem: the CEA tables are
+        found), and that it runs the same ``lunar-ascent`` version as this process
+        (ValueError if not).
     timeout : float, optional
         Seconds to wait for one batch before ``TimeoutError`` (None: wait; a cluster with
         no workers then waits until one joins).
@@ -268,14 +261,14 @@ class DaskEvaluator:
     worker processes and with a worker killed during an evaluation).
     """
 
-    def __init__(self, problem_or_propellant, client=None, address: str | None = None,
+    def __init__(self, problem, client=None, address: str | None = None,
                  workers: int | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
                  retries: int = DEFAULT_RETRIES, check_workers: bool = True,
                  timeout: float | None = None):
         given = [n for n, v in (("client", client), ("address", address), ("workers", workers)) if v is not None]
         if len(given) != 1:
             raise ValueError(f"DaskEvaluator got {given or 'none'} of client/address/workers; expected exactly one")
-        self.problem = _resolve_problem(problem_or_propellant)
+        self.problem = _check_problem(problem)
         cs = _check_chunk_size(chunk_size)
         if cs is None:
             raise ValueError("chunk_size = None is not allowed for DaskEvaluator; expected a positive integer")
@@ -312,8 +305,11 @@ class DaskEvaluator:
                 # before spawning), and children inherit os.environ
                 del os.environ["MALLOC_TRIM_THRESHOLD_"]
             with dask.config.set({"distributed.nanny.pre-spawn-environ": pre}):
+                # no dashboard; the scheduler's HTTP server (health checks) still starts,
+                # by default on port 8787: a free port on 127.0.0.1 instead
                 self._cluster = distributed.LocalCluster(n_workers=int(workers), processes=True, threads_per_worker=1,
-                                                         dashboard_address=None, host="127.0.0.1")
+                                                         dashboard_address=None, host="127.0.0.1",
+                                                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
             self.client = distributed.Client(self._cluster)
         # what this object opened is closed at the latest when it is garbage-collected or
         # the interpreter exits, so a caller that forgets close() leaves no process behind
@@ -328,18 +324,21 @@ class DaskEvaluator:
 
     # ------------------------------------------------------------------ cluster checks
     def check_workers(self) -> dict:
-        """Per-worker environment (``{address: {...}}``); ValueError if a worker cannot
-        import ``model``, lacks the CEA tables, or runs another ``lunar-ascent`` version."""
+        """Per-worker environment (``{address: {...}}``); ValueError if a worker cannot load
+        the problem, its ``environment()`` check fails there, or it runs another
+        ``lunar-ascent`` version."""
         if self._cluster is not None:
             self.client.wait_for_workers(len(self._cluster.workers))
-        env = self.client.run(_worker_environment)
+        try:
+            env = self.client.run(_worker_environment, self.problem)
+        except Exception as e:  # the problem cannot be unpickled there (e.g. no model package)
+            raise ValueError(f"Dask workers cannot load the problem {self.problem!r}: {type(e).__name__}: {e} "
+                             "(see docs/cluster.md)") from None
         mine = _local_version()
         bad = []
         for addr, e in env.items():
-            if "error" in e:
-                bad.append(f"{addr}: cannot import model ({e['error']})")
-            elif not e.get("assets_ok"):
-                bad.append(f"{addr}: no CEA tables in {e.get('assets_dir')} (set LUNAR_ASCENT_ASSETS)")
+            if not e.get("ok", True):
+                bad.append(f"{addr}: {e.get('message')}")
             elif mine is not None and e.get("version") != mine:
                 bad.append(f"{addr}: lunar-ascent {e.get('version')} != {mine} here")
         if bad:
@@ -425,90 +424,28 @@ def check_rowwise(problem, x: np.ndarray, chunk_sizes: Iterable[int] = (1, 3, 7,
 
 
 # --------------------------------------------------------------------------------------
-# many independent optimisations (sensitivity study, Fig. 8)
+# many independent runs (e.g. the sensitivity study, Fig. 8)
 # --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class RunTask:
-    """One independent optimisation run (a point of the Fig. 8 grid).
-
-    ``options`` are extra :class:`model.psoga.PSOGAOptions` fields (``particles`` is
-    set from the task). Everything is plain data, so a task pickles small.
-    """
-
-    propellant: str
-    particles: int
-    seed: int
-    iterations: int
-    options: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self):
-        for name in ("particles", "iterations"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} = {v!r} is not allowed; expected a positive integer")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ValueError(f"seed = {self.seed!r} is not allowed; expected an integer >= 0")
-
-    def label(self) -> str:
-        return f"{self.propellant} N={self.particles} seed={self.seed} iterations={self.iterations}"
-
-
-def run_psoga_task(task: RunTask) -> dict:
-    """Default runner of :func:`run_many`: one PSOGA run, in-process on the worker.
-
-    Returns a JSON-ready summary: the task fields, ``best_x`` (physical, list),
-    ``best_cost``, ``best_info``, ``history`` (per-iteration dicts), ``evaluations``,
-    ``iterations``, ``status``, ``wall_s``.
-    """
-    from .evaluate import AscentProblem
-    from .psoga import PSOGA, PSOGAOptions
-
-    problem = AscentProblem(task.propellant)
-    opt = PSOGA(problem, PSOGAOptions(particles=int(task.particles), **dict(task.options)), seed=int(task.seed))
-    res = opt.run(int(task.iterations))
-    out = {"propellant": task.propellant, "particles": int(task.particles), "seed": int(task.seed),
-           "options": dict(task.options), "best_x": [float(v) for v in res.best_x],
-           "best_cost": float(res.best_cost), "best_info": res.best_info, "history": res.history,
-           "evaluations": int(res.evaluations), "iterations": int(res.iterations), "status": res.status,
-           "wall_s": float(res.wall_s)}
-    json.dumps(out)  # fail here, on the worker, if something is not JSON-ready
-    return out
-
-
-def run_study_task(task: RunTask) -> dict:
-    """Runner of :func:`run_many` for the CLI's studies: one
-    :func:`model.study.run_optimization` (the ``result.json`` object of that run, the
-    same as ``lunar-ascent optimize`` writes), evaluated in-process on the worker."""
-    from .psoga import PSOGAOptions
-    from .study import run_optimization
-
-    options = PSOGAOptions.from_dict({**PSOGAOptions(particles=int(task.particles)).to_dict(), **dict(task.options),
-                                      "particles": int(task.particles)})
-    return run_optimization(task.propellant, iterations=int(task.iterations), seed=int(task.seed), options=options)
-
-
-def run_many(tasks: Iterable, client, runner: Callable[[Any], Any] = run_psoga_task,
-             retries: int = DEFAULT_RETRIES) -> list:
-    """Run independent optimisations as one Dask task each; results in task order.
+def run_many(tasks: Iterable, client, runner: Callable[[Any], Any], retries: int = DEFAULT_RETRIES) -> list:
+    """Run independent tasks as one Dask task each; results in task order.
 
     Parameters
     ----------
     tasks : iterable
-        Task descriptions, passed one each to ``runner`` (default: :class:`RunTask`).
+        Task descriptions, passed one each to ``runner`` (e.g. :class:`model.study.RunTask`).
     client : distributed.Client
         E.g. ``DaskEvaluator(...).client`` or ``Client("tcp://host:8786")``.
     runner : callable(task) -> result
-        Picklable and importable on the workers (a module-level function). The
-        contract is just ``runner(task)``: e.g. ``functools.partial`` of the study's run
-        helper. Default :func:`run_psoga_task` (a bare PSOGA run and its history);
-        :func:`run_study_task` gives ``model.study.run_optimization``'s result.json.
+        Picklable and importable on the workers (a module-level function), e.g.
+        :func:`model.study.run_study_task` (one whole optimisation and its result.json).
     retries : int
         Re-runs of a task that raised; a task whose worker died is re-run by the
         scheduler (``allowed-failures``).
 
     Each run is deterministic given its task (its own seed, in-process evaluation), so
     the results do not depend on the cluster. A failing task raises its exception, with
-    a note naming the task, after the other tasks were cancelled.
+    a note naming the task (its ``label()`` if it has one), after the other tasks were
+    cancelled.
     """
     tasks = list(tasks)
     if isinstance(retries, bool) or not isinstance(retries, (int, np.integer)) or retries < 0:

@@ -11,8 +11,8 @@ Two populations search the unit box [0, 1]^d side by side and exchange their bes
   (PSO best x GA best) replace 10 % of the generation; when the GA stalls for 3
   generations, 20 % of the children mutate with triple probability.
 
-The optimiser is generic: it knows a :class:`Problem` only through its bounds and a batch
-cost function, and it never imports the physics. Everything the paper leaves open is a
+The optimiser is generic: it knows a :class:`model.optim.types.Problem` only through its
+bounds and a batch cost function, and it never imports the physics. Everything the paper leaves open is a
 named field of :class:`PSOGAOptions`; ``docs/optimizer.md`` lists each with its reason.
 
 Iteration 0 evaluates the random initial populations; each later iteration is one PSO
@@ -26,76 +26,17 @@ checkpoint continues exactly as if it had never stopped.
 """
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Callable, Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
-from .atomic import atomic_write
 from .stepper import OptionsMixin, SteppingOptimizer
+from .types import IterationState, Population, Problem, json_scalar
 
-__all__ = [
-    "EvalResult",
-    "IterationState",
-    "OptimizeResult",
-    "PSOGA",
-    "PSOGAOptions",
-    "Problem",
-    "subgroup_sizes",
-    "CHECKPOINT_FORMAT",
-]
-
-#: Version tag written into every checkpoint (bumped on incompatible changes).
-CHECKPOINT_FORMAT = "psoga-checkpoint-1"
-
-#: Fallback for the finite cost given to non-finite evaluations, when neither the options
-#: nor the problem (attribute ``infeasible_cost``) name one.
-DEFAULT_NAN_COST = 1.0e6
-
-
-# --------------------------------------------------------------------------------------
-# Problem interface
-# --------------------------------------------------------------------------------------
-@dataclass
-class EvalResult:
-    """Batch evaluation result: ``cost`` (N,) and optional ``info`` of (N,) arrays.
-
-    Any object with a ``.cost`` attribute (and optionally ``.info``) is accepted by the
-    optimiser; this class is a convenience for problems that have none of their own.
-    Typical info keys: ``lambda``, ``dh``, ``dv``, ``dtheta``, ``feasible``, ``reason``.
-    """
-
-    cost: np.ndarray
-    info: dict = field(default_factory=dict)
-
-
-@runtime_checkable
-class Problem(Protocol):
-    """What the optimiser needs of a problem (pygmo / scipy style).
-
-    Attributes
-    ----------
-    lower, upper : ndarray (d,)
-        Bounds in physical units.
-
-    Methods
-    -------
-    evaluate(x) : x (N, d) physical -> cost (N,) or an object with ``.cost`` (N,) and
-        ``.info`` (dict of (N,) arrays).
-
-    An optional attribute ``infeasible_cost`` (float) is used as the replacement cost for
-    non-finite results when :attr:`PSOGAOptions.nan_cost` is None.
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-
-    def evaluate(self, x: np.ndarray) -> Any: ...
+__all__ = ["PSOGA", "PSOGAOptions", "subgroup_sizes"]
 
 
 # --------------------------------------------------------------------------------------
@@ -153,7 +94,7 @@ class PSOGAOptions(OptionsMixin):
     Robustness
     ----------
     nan_cost : finite cost given to non-finite results; None = problem.infeasible_cost if
-        defined, else 1e6.
+        defined, else 1e6 (:data:`model.optim.types.DEFAULT_NAN_COST`).
     improvement_rtol : a best counts as improved when it falls by more than
         rtol * |best| (0 = any strict decrease). Used by both stall counters.
     """
@@ -276,70 +217,6 @@ def subgroup_sizes(particles: int, options: PSOGAOptions | None = None) -> dict[
 
 
 # --------------------------------------------------------------------------------------
-# States and results
-# --------------------------------------------------------------------------------------
-@dataclass
-class IterationState:
-    """Snapshot after one iteration (arrays are copies: callbacks may keep them).
-
-    Positions ``*_x_scaled`` are in the unit box [0, 1]^d, ``*_x`` in physical units.
-    ``pso_*`` rows are the swarm's current positions and their costs (not personal bests);
-    ``ga_*`` rows are the GA population after elitism. Costs are after non-finite
-    replacement. ``wall_s`` is the cumulative wall time of the optimisation (over resumes),
-    ``iteration_wall_s`` this iteration's, of which ``eval_wall_s`` in the evaluator.
-    """
-
-    iteration: int
-    evaluations: int
-    best_x: np.ndarray
-    best_cost: float
-    best_info: dict
-    pso_best_cost: float
-    ga_best_cost: float
-    mean_cost: float
-    median_cost: float
-    feasible_share: float | None
-    nonfinite: int  # cumulative count of non-finite costs replaced by nan_cost
-    pso_x_scaled: np.ndarray
-    pso_x: np.ndarray
-    pso_cost: np.ndarray
-    ga_x_scaled: np.ndarray
-    ga_x: np.ndarray
-    ga_cost: np.ndarray
-    challengers_active: bool
-    challenger_x: np.ndarray | None  # (2, d) physical, when a challenge is running
-    pso_stall: int
-    ga_stall: int
-    wall_s: float
-    iteration_wall_s: float
-    eval_wall_s: float
-
-
-@dataclass
-class OptimizeResult:
-    """Outcome of :meth:`PSOGA.run`. ``history`` holds one dict per iteration."""
-
-    best_x: np.ndarray
-    best_cost: float
-    best_info: dict
-    history: list
-    evaluations: int
-    wall_s: float
-    status: str  # "finished" | "stopped"
-    iterations: int
-    nonfinite: int
-
-
-def _scalar(v):
-    """Python scalar for JSON (numpy scalars, bools, strings)."""
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, (bool, int, float, str)) or v is None:
-        return v
-    return str(v)
-
-
-# --------------------------------------------------------------------------------------
 # The optimiser
 # --------------------------------------------------------------------------------------
 class PSOGA(SteppingOptimizer):
@@ -358,12 +235,12 @@ class PSOGA(SteppingOptimizer):
         same optimisation.
     """
 
+    ALGORITHM = "psoga"
+    OPTIONS = PSOGAOptions
+
     def __init__(self, problem: Problem, options: PSOGAOptions | None = None, seed: int = 0,
                  evaluator: Callable[[np.ndarray], Any] | None = None):
-        self.options = options if options is not None else PSOGAOptions()
-        if not isinstance(self.options, PSOGAOptions):
-            raise ValueError(f"options = {self.options!r} is not a PSOGAOptions")
-        self._setup(problem, seed, evaluator, self.options.nan_cost)
+        self._setup(problem, options, seed, evaluator)
 
         o = self.options
         self.sizes = subgroup_sizes(o.particles, o)
@@ -408,17 +285,7 @@ class PSOGA(SteppingOptimizer):
         self.idx_kick = np.arange(j, j + s["kick"]); j += s["kick"]
         self.idx_unchanged = np.arange(j, self.n_pso)
 
-    # ---------------------------------------------------------------- scaling / coding
-    def to_physical(self, u: np.ndarray) -> np.ndarray:
-        """Unit box -> physical units; clipped so rounding never leaves the bounds."""
-        x = self.lower + np.asarray(u, float) * (self.upper - self.lower)
-        return np.clip(x, self.lower, self.upper)
-
-    def to_scaled(self, x: np.ndarray) -> np.ndarray:
-        width = self.upper - self.lower
-        safe = np.where(width > 0, width, 1.0)
-        return np.clip((np.asarray(x, float) - self.lower) / safe, 0.0, 1.0)
-
+    # ---------------------------------------------------------------- coding
     def decode(self, bits: np.ndarray) -> np.ndarray:
         """GA genes (n, d*bits) uint8 -> unit-box positions (n, d), exact grid k/(2^B - 1)."""
         B = self.options.bits_per_variable
@@ -445,39 +312,6 @@ class PSOGA(SteppingOptimizer):
         b = ((k[..., None] >> shifts) & np.uint64(1)).astype(np.uint8)
         return b.reshape(u.shape[0], self.d * B)
 
-    # ---------------------------------------------------------------- evaluation
-    def evaluate_batch(self, x: np.ndarray) -> tuple[np.ndarray, dict, int]:
-        """Evaluate physical designs x (N, d); returns (cost (N,) finite, info, n_nonfinite).
-
-        Non-finite costs become ``nan_cost`` and are counted in :attr:`nonfinite`. An
-        exception raised by the evaluator for the batch propagates (with a note saying
-        which iteration and batch failed): that is a real error, not an infeasible design.
-        """
-        n = x.shape[0]
-        try:
-            res = self._evaluator(x)
-        except Exception as e:  # noqa: BLE001 - re-raised unchanged, with context
-            e.add_note(f"PSOGA: the evaluator raised on a batch of {n} designs at iteration "
-                       f"{self.iteration + 1} (seed {self.seed}); the optimiser state is unchanged")
-            raise
-        if hasattr(res, "cost"):
-            cost = np.asarray(res.cost, dtype=float)
-            info = getattr(res, "info", None) or {}
-        else:
-            cost = np.asarray(res, dtype=float)
-            info = {}
-        if cost.shape != (n,):
-            raise ValueError(f"evaluator returned cost of shape {cost.shape}; expected ({n},)")
-        info = {k: np.asarray(v) for k, v in dict(info).items()}
-        for k, v in info.items():
-            if v.shape != (n,):
-                raise ValueError(f"evaluator info[{k!r}] has shape {v.shape}; expected ({n},)")
-        bad = ~np.isfinite(cost)
-        nbad = int(bad.sum())
-        if nbad:
-            cost = np.where(bad, self.nan_cost, cost)
-        return cost, info, nbad
-
     # ---------------------------------------------------------------- helpers
     def _improved(self, new: float, old: float) -> bool:
         if not math.isfinite(old):
@@ -485,7 +319,7 @@ class PSOGA(SteppingOptimizer):
         return new < old - self.options.improvement_rtol * abs(old)
 
     def _row_info(self, info: dict, row: int) -> dict:
-        return {k: _scalar(v[row]) for k, v in info.items()}
+        return {k: json_scalar(v[row]) for k, v in info.items()}
 
     def _rand_coeff(self, n: int) -> np.ndarray:
         if self.options.random_coefficients == "per_dimension":
@@ -743,9 +577,7 @@ class PSOGA(SteppingOptimizer):
     # ---------------------------------------------------------------- bookkeeping
     def _finish_iteration(self, info: dict, t0: float, t_eval: float) -> IterationState:
         pop_cost = np.concatenate([self.pso_cost, self.ga_cost])
-        feas = None
-        if "feasible" in info:
-            feas = float(np.mean(info["feasible"].astype(bool)))
+        feas = self._feasible_share(info)
         dt = time.perf_counter() - t0
         self.wall_s += dt
         rec = dict(
@@ -763,15 +595,16 @@ class PSOGA(SteppingOptimizer):
         st = IterationState(
             iteration=self.iteration, evaluations=self.evaluations,
             best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), pso_best_cost=self.pso_best_cost,
-            ga_best_cost=self.ga_best_cost, mean_cost=rec["mean_cost"],
+            best_info=dict(self.best_info), mean_cost=rec["mean_cost"],
             median_cost=rec["median_cost"], feasible_share=feas, nonfinite=self.nonfinite,
-            pso_x_scaled=self.pso_x.copy(), pso_x=self.to_physical(self.pso_x),
-            pso_cost=self.pso_cost.copy(), ga_x_scaled=self.ga_x.copy(),
-            ga_x=self.to_physical(self.ga_x), ga_cost=self.ga_cost.copy(),
-            challengers_active=self.challenge_age > 0, challenger_x=ch,
-            pso_stall=self.pso_stall, ga_stall=self.ga_stall, wall_s=self.wall_s,
-            iteration_wall_s=dt, eval_wall_s=t_eval,
+            populations={
+                "pso": Population(self.pso_x.copy(), self.to_physical(self.pso_x), self.pso_cost.copy()),
+                "ga": Population(self.ga_x.copy(), self.to_physical(self.ga_x), self.ga_cost.copy()),
+            },
+            wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
+            extras=dict(pso_best_cost=self.pso_best_cost, ga_best_cost=self.ga_best_cost,
+                        challengers_active=self.challenge_age > 0, challenger_x=ch,
+                        pso_stall=self.pso_stall, ga_stall=self.ga_stall),
         )
         self._last_state = st
         return st
@@ -782,51 +615,21 @@ class PSOGA(SteppingOptimizer):
     _SCALARS = ("iteration", "evaluations", "nonfinite", "wall_s", "pso_stall", "ga_stall",
                 "challenge_age", "pso_best_cost", "ga_best_cost", "best_cost")
 
-    def save_checkpoint(self, path: str | os.PathLike) -> Path:
-        """Write the complete state atomically to ``path`` (.npz; JSON metadata inside).
+    def _checkpoint_state(self) -> tuple[dict, dict]:
+        """Arrays under their attribute names; the PCG64 state, counters, bests, best_info and
+        history in the JSON header."""
+        meta = dict(rng=self.rng.bit_generator.state, best_info=self.best_info, history=self.history,
+                    **{k: getattr(self, k) for k in self._SCALARS})
+        return meta, {k: getattr(self, k) for k in self._ARRAYS}
 
-        Arrays are stored under their attribute names; the entry ``meta`` is a JSON string
-        with format, seed, options, counters, bests, best_info, history, bounds and the
-        PCG64 state. Written to a temporary file in the same folder, then ``os.replace``d,
-        so a crash never leaves a half-written checkpoint.
-        """
-        if not self.initialized:
-            raise ValueError("nothing to checkpoint: the optimiser has not run an iteration")
-        path = Path(path)
-        meta = dict(
-            format=CHECKPOINT_FORMAT, seed=self.seed, options=self.options.to_dict(),
-            d=self.d, lower=self.lower.tolist(), upper=self.upper.tolist(),
-            rng=self.rng.bit_generator.state, best_info=self.best_info, history=self.history,
-            **{k: getattr(self, k) for k in self._SCALARS},
-        )
-        arrays = {k: getattr(self, k) for k in self._ARRAYS}
-        arrays["meta"] = np.array(json.dumps(meta))
-        return atomic_write(path, lambda f: np.savez(f, **arrays))
-
-    @classmethod
-    def from_checkpoint(cls, path: str | os.PathLike, problem: Problem,
-                        evaluator: Callable[[np.ndarray], Any] | None = None) -> "PSOGA":
-        """Rebuild an optimiser from :meth:`save_checkpoint`; it continues bitwise identically."""
-        path = Path(path)
-        if not path.exists():
-            raise ValueError(f"checkpoint path = {str(path)!r} does not exist")
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in cls._ARRAYS}
-        if meta.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"checkpoint format = {meta.get('format')!r}; expected {CHECKPOINT_FORMAT!r}")
-        opt = PSOGAOptions.from_dict(meta["options"])
-        self = cls(problem, opt, seed=meta["seed"], evaluator=evaluator)
-        if not (np.array_equal(self.lower, np.asarray(meta["lower"])) and
-                np.array_equal(self.upper, np.asarray(meta["upper"]))):
-            raise ValueError(f"problem bounds (lower = {self.lower}, upper = {self.upper}) differ from the "
-                             f"checkpoint's (lower = {meta['lower']}, upper = {meta['upper']})")
-        for k, a in arrays.items():
-            setattr(self, k, a)
-        for k in cls._SCALARS:
+    def _restore(self, meta: dict, arrays: dict, path) -> None:
+        missing = [k for k in self._ARRAYS if k not in arrays]
+        if missing:
+            raise ValueError(f"checkpoint path = {str(path)!r} lacks the PSOGA arrays {missing}")
+        for k in self._ARRAYS:
+            setattr(self, k, arrays[k])
+        for k in self._SCALARS:
             setattr(self, k, meta[k])
         self.best_info = meta["best_info"]
         self.history = meta["history"]
         self.rng.bit_generator.state = meta["rng"]
-        self.initialized = True
-        return self

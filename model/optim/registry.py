@@ -1,0 +1,100 @@
+"""The algorithms the program offers, by name: class, options, population field and
+checkpoint reader in one table, so that nothing else chooses an algorithm by if/else.
+
+Adding an optimiser: write a :class:`model.optim.stepper.SteppingOptimizer` subclass with
+an options dataclass (``OptionsMixin``) in this package, and add one :class:`Algorithm`
+row to :data:`ALGORITHMS` (docs/architecture.md, "Adding an optimiser").
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .checkpoint import read_header
+from .cmaes import CMAES, CMAESOptions
+from .psoga import PSOGA, PSOGAOptions
+
+__all__ = ["ALGORITHMS", "DEFAULT_ALGORITHM", "Algorithm", "algorithm_of", "checkpoint_algorithm",
+           "checkpoint_options", "get_algorithm"]
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """One registered optimiser.
+
+    name : registry name (the ``--algorithm`` value, the checkpoint tag).
+    label : a short human name.
+    optimizer : the :class:`~model.optim.stepper.SteppingOptimizer` subclass.
+    options : its options dataclass.
+    population_field : the options field that is the population per iteration (what the
+        CLI's ``--particles`` sets).
+    """
+
+    name: str
+    label: str
+    optimizer: type
+    options: type
+    population_field: str
+
+    def make_options(self, population: int | None = None, **changes):
+        """Options with their defaults, ``population`` (if given) and ``changes`` applied;
+        ValueError names an unknown or bad field."""
+        d = self.options().to_dict()
+        if population is not None:
+            d[self.population_field] = population
+        unknown = sorted(set(changes) - set(d))
+        if unknown:
+            raise ValueError(f"{unknown} not {self.options.__name__} field(s) (another algorithm's option?); "
+                             f"allowed: {', '.join(n for n in d if n != self.population_field)}")
+        d.update(changes)
+        return self.options.from_dict(d)
+
+    def population(self, options) -> int:
+        return int(getattr(options, self.population_field))
+
+    def create(self, problem, options=None, seed: int = 0, evaluator: Callable[[np.ndarray], Any] | None = None):
+        return self.optimizer(problem, options, seed=seed, evaluator=evaluator)
+
+    def resume(self, path: str | os.PathLike, problem, evaluator: Callable[[np.ndarray], Any] | None = None):
+        """The checkpoint reader: the optimiser saved at ``path``, ready to continue."""
+        return self.optimizer.from_checkpoint(path, problem, evaluator=evaluator)
+
+
+#: name -> algorithm, the default first
+ALGORITHMS: dict[str, Algorithm] = {
+    "psoga": Algorithm("psoga", "PSOGA (paper Sec. 4.1)", PSOGA, PSOGAOptions, "particles"),
+    "cmaes": Algorithm("cmaes", "CMA-ES (pycma)", CMAES, CMAESOptions, "popsize"),
+}
+#: the paper's optimiser
+DEFAULT_ALGORITHM = "psoga"
+
+
+def get_algorithm(name: str | None) -> Algorithm:
+    """The algorithm called ``name`` (None: :data:`DEFAULT_ALGORITHM`); ValueError lists the known ones."""
+    name = DEFAULT_ALGORITHM if name is None else name
+    if name not in ALGORITHMS:
+        raise ValueError(f"algorithm = {name!r} is not known; allowed: {', '.join(ALGORITHMS)}")
+    return ALGORITHMS[name]
+
+
+def algorithm_of(options) -> Algorithm:
+    """The algorithm whose options class ``options`` is an instance of."""
+    for alg in ALGORITHMS.values():
+        if isinstance(options, alg.options):
+            return alg
+    raise ValueError(f"options = {options!r} are not the options of a known algorithm "
+                     f"({', '.join(a.options.__name__ for a in ALGORITHMS.values())})")
+
+
+def checkpoint_algorithm(path: str | os.PathLike) -> Algorithm:
+    """The algorithm that wrote the checkpoint at ``path`` (from its tag)."""
+    return get_algorithm(read_header(path)["algorithm"])
+
+
+def checkpoint_options(path: str | os.PathLike):
+    """The options recorded in the checkpoint at ``path`` (e.g. its population)."""
+    header = read_header(path)
+    return get_algorithm(header["algorithm"]).options.from_dict(header["options"])

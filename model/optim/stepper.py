@@ -1,0 +1,221 @@
+"""The stepper every optimiser is built on (scipy's differential_evolution style): one
+``step()`` per iteration, a ``run()`` loop with a callback after each, a stop event and
+atomic checkpoints every K iterations and at the end.
+
+:class:`SteppingOptimizer` holds what the algorithms share: the checks of the seed and the
+box bounds, the unit-box scaling, the batch evaluation with non-finite replacement, the
+result and the checkpoint container (:mod:`model.optim.checkpoint`, tagged with the
+class's :attr:`~SteppingOptimizer.ALGORITHM`). A subclass provides:
+
+* ``ALGORITHM`` (its registry name) and ``OPTIONS`` (its options dataclass);
+* ``step() -> IterationState``;
+* ``_checkpoint_state() -> (meta dict, arrays dict)`` and ``_restore(meta, arrays)``;
+* the attributes ``initialized``, ``iteration``, ``best_x`` (unit box), ``best_cost``,
+  ``best_info``, ``history``, ``evaluations``, ``wall_s``, ``nonfinite``, ``options``.
+"""
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .checkpoint import read_checkpoint, write_checkpoint
+from .types import DEFAULT_NAN_COST, OptimizeResult
+
+__all__ = ["OptionsMixin", "SteppingOptimizer", "check_count", "check_resumed"]
+
+
+def check_count(name: str, value, minimum: int) -> int:
+    """``value`` as an int >= ``minimum``; ValueError naming ``name`` otherwise (bools refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} = {value!r} is not allowed; need an integer >= {minimum}")
+    return int(value)
+
+
+class OptionsMixin:
+    """``to_dict`` / ``from_dict`` for the optimisers' frozen option dataclasses; an unknown
+    field is a ValueError naming it and the known ones."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping):
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; known: {', '.join(sorted(known))}")
+        return cls(**dict(d))
+
+
+def check_resumed(opt, *, size_name: str, size, given_size, options, seed, iterations) -> None:
+    """A resumed optimiser must agree with what the caller also passed (None = not given)."""
+    if given_size is not None and given_size != size:
+        raise ValueError(f"particles = {given_size} differs from the checkpoint's {size_name} ({size}); "
+                         f"omit it when resuming")
+    if options is not None and options != opt.options:
+        raise ValueError("options differ from the checkpoint's; omit them when resuming")
+    if seed is not None and seed != opt.seed:
+        raise ValueError(f"seed = {seed} differs from the checkpoint's ({opt.seed}); omit it when resuming")
+    if opt.iteration > iterations:
+        raise ValueError(f"iterations = {iterations} is below the checkpoint's iteration "
+                         f"({opt.iteration}); give the total iteration count")
+
+
+class SteppingOptimizer:
+    #: registry name, written into every checkpoint (e.g. "psoga")
+    ALGORITHM: str = ""
+    #: the options dataclass of the algorithm
+    OPTIONS: type = object
+    _last_state = None
+
+    def _setup(self, problem, options, seed, evaluator, min_dims: int = 1) -> None:
+        """Checks and state common to the optimisers: options type, seed, box bounds,
+        evaluator, the finite cost that replaces non-finite ones (option ``nan_cost``,
+        else ``problem.infeasible_cost``, else :data:`DEFAULT_NAN_COST`)."""
+        self.options = options if options is not None else self.OPTIONS()
+        if not isinstance(self.options, self.OPTIONS):
+            raise ValueError(f"options = {self.options!r} is not a {self.OPTIONS.__name__}")
+        self.problem = problem
+        self.seed = check_count("seed", seed, 0)
+        lo = np.asarray(problem.lower, dtype=float).reshape(-1)
+        hi = np.asarray(problem.upper, dtype=float).reshape(-1)
+        if lo.shape != hi.shape or lo.size < min_dims:
+            raise ValueError(f"problem.lower (shape {lo.shape}) and problem.upper (shape {hi.shape}) "
+                             f"must be of equal shape (d,) with d >= {min_dims}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
+            raise ValueError(f"problem bounds must be finite with upper >= lower; got lower = {lo}, upper = {hi}")
+        self.lower, self.upper = lo, hi
+        self.d = lo.size
+        self._evaluator = evaluator if evaluator is not None else problem.evaluate
+        nan_cost = self.options.nan_cost
+        self.nan_cost = float(nan_cost) if nan_cost is not None else \
+            float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+
+    # ---------------------------------------------------------------- scaling
+    def to_physical(self, u: np.ndarray) -> np.ndarray:
+        """Unit box -> physical units; clipped so rounding never leaves the bounds."""
+        x = self.lower + np.asarray(u, float) * (self.upper - self.lower)
+        return np.clip(x, self.lower, self.upper)
+
+    def to_scaled(self, x: np.ndarray) -> np.ndarray:
+        """Physical units -> unit box (a zero-width variable maps to 0)."""
+        width = self.upper - self.lower
+        safe = np.where(width > 0, width, 1.0)
+        return np.clip((np.asarray(x, float) - self.lower) / safe, 0.0, 1.0)
+
+    # ---------------------------------------------------------------- evaluation
+    def evaluate_batch(self, x: np.ndarray) -> tuple[np.ndarray, dict, int]:
+        """Evaluate physical designs x (N, d); returns (cost (N,) finite, info, n_nonfinite).
+
+        Non-finite costs become ``nan_cost``. An exception raised by the evaluator for the
+        batch propagates (with a note saying which iteration and batch failed): that is a
+        real error, not an infeasible design.
+        """
+        n = x.shape[0]
+        try:
+            res = self._evaluator(x)
+        except Exception as e:  # noqa: BLE001 - re-raised unchanged, with context
+            e.add_note(f"{type(self).__name__}: the evaluator raised on a batch of {n} designs at iteration "
+                       f"{self.iteration + 1} (seed {self.seed}); the optimiser state is unchanged")
+            raise
+        if hasattr(res, "cost"):
+            cost = np.asarray(res.cost, dtype=float)
+            info = getattr(res, "info", None) or {}
+        else:
+            cost, info = np.asarray(res, dtype=float), {}
+        if cost.shape != (n,):
+            raise ValueError(f"evaluator returned cost of shape {cost.shape}; expected ({n},)")
+        info = {k: np.asarray(v) for k, v in dict(info).items()}
+        for k, v in info.items():
+            if v.shape != (n,):
+                raise ValueError(f"evaluator info[{k!r}] has shape {v.shape}; expected ({n},)")
+        bad = ~np.isfinite(cost)
+        nbad = int(bad.sum())
+        if nbad:
+            cost = np.where(bad, self.nan_cost, cost)
+        return cost, info, nbad
+
+    @staticmethod
+    def _feasible_share(info: dict) -> float | None:
+        return float(np.mean(info["feasible"].astype(bool))) if "feasible" in info else None
+
+    # ---------------------------------------------------------------- results
+    @property
+    def state(self):
+        """The last iteration's state (None before the first step)."""
+        return self._last_state
+
+    def result(self, status: str = "finished") -> OptimizeResult:
+        if not self.initialized:
+            raise ValueError("no result yet: the optimiser has not run an iteration")
+        return OptimizeResult(
+            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
+            best_info=dict(self.best_info), history=[dict(h) for h in self.history],
+            evaluations=self.evaluations, wall_s=self.wall_s, status=status,
+            iterations=self.iteration, nonfinite=self.nonfinite,
+        )
+
+    def run(self, iterations: int, callback: Callable[[Any], Any] | None = None,
+            stop: threading.Event | None = None, checkpoint_path: str | os.PathLike | None = None,
+            checkpoint_every: int = 10) -> OptimizeResult:
+        """Run ``iterations`` more update iterations (after iteration 0, if not done yet).
+
+        ``callback(state)`` is called after every iteration, including iteration 0; if it
+        returns True (a bool; other truthy values are ignored, so a lambda returning e.g. a
+        tuple cannot stop a run by accident), or ``stop`` is set, the run ends after the
+        current iteration with status "stopped". With ``checkpoint_path``, a checkpoint is
+        written every ``checkpoint_every`` iterations and when the run ends.
+        """
+        iterations = check_count("iterations", iterations, 0)
+        checkpoint_every = check_count("checkpoint_every", checkpoint_every, 1)
+        status = "finished"
+        saved_at = None
+        target = (self.iteration if self.initialized else 0) + iterations
+        while not self.initialized or self.iteration < target:
+            st = self.step()
+            ret = callback(st) if callback is not None else None
+            request = isinstance(ret, (bool, np.bool_)) and bool(ret)
+            if checkpoint_path is not None and st.iteration % checkpoint_every == 0:
+                self.save_checkpoint(checkpoint_path)
+                saved_at = st.iteration
+            if request or (stop is not None and stop.is_set()):
+                status = "stopped"
+                break
+        if checkpoint_path is not None and saved_at != self.iteration:
+            self.save_checkpoint(checkpoint_path)
+        return self.result(status)
+
+    # ---------------------------------------------------------------- checkpoints
+    def save_checkpoint(self, path: str | os.PathLike) -> Path:
+        """Write the complete state atomically to ``path`` (:mod:`model.optim.checkpoint`:
+        an .npz with a JSON header naming the algorithm, its seed, options and bounds)."""
+        if not self.initialized:
+            raise ValueError("nothing to checkpoint: the optimiser has not run an iteration")
+        meta, arrays = self._checkpoint_state()
+        meta = dict(seed=self.seed, options=self.options.to_dict(), d=self.d, lower=self.lower.tolist(),
+                    upper=self.upper.tolist(), **meta)
+        return write_checkpoint(path, self.ALGORITHM, meta, arrays)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | os.PathLike, problem, evaluator: Callable[[np.ndarray], Any] | None = None):
+        """Rebuild an optimiser from :meth:`save_checkpoint`; it continues bitwise identically."""
+        meta, arrays = read_checkpoint(path, cls.ALGORITHM)
+        self = cls(problem, cls.OPTIONS.from_dict(meta["options"]), seed=meta["seed"], evaluator=evaluator)
+        if not (np.array_equal(self.lower, np.asarray(meta["lower"])) and
+                np.array_equal(self.upper, np.asarray(meta["upper"]))):
+            raise ValueError(f"problem bounds (lower = {self.lower}, upper = {self.upper}) differ from the "
+                             f"checkpoint's (lower = {meta['lower']}, upper = {meta['upper']})")
+        self._restore(meta, arrays, path)
+        self.initialized = True
+        return self
+
+    def _checkpoint_state(self) -> tuple[dict, dict]:
+        raise NotImplementedError
+
+    def _restore(self, meta: dict, arrays: dict, path) -> None:
+        raise NotImplementedError
