@@ -1,7 +1,7 @@
 """Cost of rerun streaming on a PSOGA run (issue 6; docs/benchmarks.md, "Rerun streaming").
 
 Runs the same optimisation (same seed, so the same evaluations; both with checkpoints) with and without a
-:class:`explorer.sessions.SessionRecorder` (RerunStreamer to an .rrd file, flushed every
+:class:`explorer.recording.sessions.SessionRecorder` (RerunStreamer to an .rrd file, flushed every
 iteration, JSON rewritten every iteration; ``--live`` adds a gRPC sink to a local
 ``rerun --serve-web`` server), alternating the order, and reports the best-of-``repeats``
 wall time of each and the overhead. Also reports the time spent inside the streaming
@@ -23,8 +23,8 @@ from pathlib import Path
 os.environ.setdefault("CI", "1")  # rerun analytics off
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from explorer.sessions import SessionRecorder  # noqa: E402
-from explorer.streaming import LiveViewer  # noqa: E402
+from explorer.recording.sessions import SessionRecorder  # noqa: E402
+from explorer.recording.viewer import LiveViewer  # noqa: E402
 from model.study import default_options, run_optimization  # noqa: E402
 
 

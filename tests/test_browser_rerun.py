@@ -42,7 +42,7 @@ def browser():
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    from explorer.sessions import run_session
+    from explorer.recording.sessions import run_session
     from model.study import default_options
 
     folder = tmp_path_factory.mktemp("sessions")
@@ -62,8 +62,8 @@ def _png_variety(png: bytes) -> int:
 
 
 def test_rerun_web_viewer_opens_recorded_session(browser, recorded):
-    from explorer.sessions import resolve_recording
-    from explorer.streaming import LiveViewer
+    from explorer.recording.store import resolve_recording
+    from explorer.recording.viewer import LiveViewer
 
     folder, rec = recorded
     path = resolve_recording(rec.rrd_path, folder)
@@ -103,12 +103,12 @@ N_IT = 30  # long enough (a few seconds) for the page to show intermediate itera
 
 def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
     from explorer.app import ExplorerApp
-    from explorer.optimise_panel import install_optimise_panel
+    from explorer.app.optimise_panel import install_optimise_panel
 
     app = ExplorerApp(port=0, sessions_dirs=[tmp_path], debounce_s=0.0)
     panels = []
     app.add_optimise_hook(lambda s: panels.append(
-        __import__("explorer.optimise_panel", fromlist=["optimise_hook"]).optimise_hook(
+        __import__("explorer.app.optimise_panel", fromlist=["optimise_hook"]).optimise_hook(
             s, sessions_dir=tmp_path, default_particles=400, default_iterations=N_IT, live_viewer=True)))
     ARTIFACTS.mkdir(exist_ok=True)
     try:

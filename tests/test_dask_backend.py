@@ -1,4 +1,4 @@
-"""Evaluation backends (model/optim/backends.py, explorer/backend_cli.py; issue 7).
+"""Evaluation backends (model/optim/backends.py, explorer/cli/backend.py; issue 7).
 
 One local Dask cluster of two single-threaded worker processes serves the module. The
 reference is always the in-process evaluation with the same chunk boundaries; whether
@@ -250,7 +250,7 @@ def test_evaluation_error_propagates_with_chunk_note(cluster):
 
 # ------------------------------------------------------------------ CLI options
 def _parse(argv):
-    from explorer.backend_cli import add_backend_arguments
+    from explorer.cli.backend import add_backend_arguments
 
     p = argparse.ArgumentParser()
     add_backend_arguments(p)
@@ -258,7 +258,7 @@ def _parse(argv):
 
 
 def test_cli_in_process_and_errors(problem):
-    from explorer.backend_cli import evaluator_from_args
+    from explorer.cli.backend import evaluator_from_args
 
     assert evaluator_from_args(_parse([]), problem) is None
     ev = evaluator_from_args(_parse(["--chunk-size", "50"]), problem)
@@ -272,7 +272,7 @@ def test_cli_in_process_and_errors(problem):
 
 
 def test_cli_dask_address_connects_and_close_keeps_cluster(cluster, problem):
-    from explorer.backend_cli import evaluator_from_args
+    from explorer.cli.backend import evaluator_from_args
 
     lc, client = cluster
     ev = evaluator_from_args(_parse(["--dask", lc.scheduler_address, "--chunk-size", "4"]), problem)
@@ -286,7 +286,7 @@ def test_cli_dask_address_connects_and_close_keeps_cluster(cluster, problem):
 
 
 def test_cli_workers_starts_and_stops_local_cluster(problem):
-    from explorer.backend_cli import evaluator_from_args
+    from explorer.cli.backend import evaluator_from_args
 
     ev = evaluator_from_args(_parse(["--workers", "1"]), problem)
     try:

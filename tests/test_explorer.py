@@ -10,7 +10,8 @@ import threading
 import numpy as np
 import pytest
 
-from explorer import app as X
+from explorer.app import ExplorerApp
+from explorer.app import charts, readouts, scene, state, view
 from explorer.mesh import load_glb
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import Reason, evaluate_design, reason_text
@@ -21,7 +22,7 @@ from model.propellants import PROPELLANTS
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
-    a = X.ExplorerApp(port=0, sessions_dirs=[tmp_path_factory.mktemp("sessions")], debounce_s=0.0)
+    a = ExplorerApp(port=0, sessions_dirs=[tmp_path_factory.mktemp("sessions")], debounce_s=0.0)
     yield a
     a.stop()
 
@@ -39,8 +40,8 @@ def shown_lambda(s) -> float:
 
 
 def test_opens_on_default_design_with_model_readouts(session):
-    d, name = X.default_design("lox-wax")
-    assert session.design == X.clip_to_bounds(d) and session.design_label == name
+    d, name = state.default_design("lox-wax")
+    assert session.design == state.clip_to_bounds(d) and session.design_label == name
     ev = evaluate_design(session.design)
     assert shown_lambda(session) == pytest.approx(float(ev.lam[0]), abs=5e-5)
     assert reason_text(ev.reason[0]) in session.w_headline.content
@@ -57,7 +58,7 @@ def test_slider_change_updates_readouts_and_constraints(session):
     ev = evaluate_design(session.design)
     rep = ev.report(0)
     assert shown_lambda(session) == pytest.approx(rep["lambda"], abs=5e-5)
-    rows = {r[0]: r for r in X.constraint_rows(session.view)}
+    rows = {r[0]: r for r in readouts.constraint_rows(session.view)}
     assert rows["dh"][1] == pytest.approx(rep["dh"]) and rows["dv"][1] == pytest.approx(rep["dv"])
     assert rows["max a_x"][1] == pytest.approx(rep["a_x_max_g"])
     flew = ev.reason[0] not in range(1, 19)
@@ -99,8 +100,8 @@ def test_exact_entry(session):
 
 def test_parse_value_errors_name_the_variable():
     with pytest.raises(ValueError, match=r"a = 0\.2 .* for propellant h2o2-hdpe"):
-        X.parse_value("a", "0.2", "h2o2-hdpe")
-    assert X.parse_value("a", " 0.05 ", "h2o2-hdpe") == 0.05
+        state.parse_value("a", "0.2", "h2o2-hdpe")
+    assert state.parse_value("a", " 0.05 ", "h2o2-hdpe") == 0.05
 
 
 def test_propellant_switch_rescales_a_and_bounds(session):
@@ -113,10 +114,10 @@ def test_propellant_switch_rescales_a_and_bounds(session):
     assert session.design.a == pytest.approx(lo1 + u * (hi1 - lo1))
     sa = session.w_sliders["a"]
     assert (sa.min, sa.max) == (lo1, hi1) and sa.value == pytest.approx(session.design.a)
-    assert "/rocket/feed/catalytic_bed" in session._scene_handles  # H2O2 stack has a catalyst pack
+    assert "/rocket/feed/catalytic_bed" in session.scene_view.handles  # H2O2 stack has a catalyst pack
     session.undo()
     assert session.wait_idle(30) and session.design.propellant == "lox-wax"
-    assert "/rocket/feed/catalytic_bed" not in session._scene_handles
+    assert "/rocket/feed/catalytic_bed" not in session.scene_view.handles
     assert session.w_sliders["a"].min == lo0
 
 
@@ -143,7 +144,7 @@ def test_infeasible_motor_shows_reason_not_traceback(session):
     assert int(ev.reason[0]) == Reason.EXIT_WIDER_THAN_CASE
     assert reason_text(ev.reason[0]) in session.w_headline.content
     assert "no trajectory" in session.w_time_readout.content
-    assert all(r[4] is None for r in X.constraint_rows(session.view))  # nothing flew: n/a, not FAIL
+    assert all(r[4] is None for r in readouts.constraint_rows(session.view))  # nothing flew: n/a, not FAIL
     assert session.errors == []
 
 
@@ -171,23 +172,23 @@ def test_concurrent_callbacks_from_threads(session):
 
 
 def test_scene_tree_views_and_time_marker(session):
-    names = set(session._scene_handles)
+    names = set(session.scene_view.handles)
     assert {"/rocket/chamber/grain", "/rocket/chamber/case", "/rocket/nozzle/divergent",
             "/rocket/tank/cylinder", "/rocket/payload/body", "/rocket/dimensions"} <= names
-    session.w_view.value = X.VIEWS[1]
+    session.w_view.value = scene.VIEWS[1]
     assert session.wait_idle(60)
-    assert {"/compare/lox-wax/chamber/grain", "/compare/h2o2-hdpe/chamber/grain"} <= set(session._scene_handles)
-    assert session.h_compare.visible and not session.h_rocket.visible
-    session.w_view.value = X.VIEWS[2]
-    assert session.wait_idle(60) and session.h_moon.visible
+    assert {"/compare/lox-wax/chamber/grain", "/compare/h2o2-hdpe/chamber/grain"} <= set(session.scene_view.handles)
+    assert session.scene_view.h_compare.visible and not session.scene_view.h_rocket.visible
+    session.w_view.value = scene.VIEWS[2]
+    assert session.wait_idle(60) and session.scene_view.h_moon.visible
     h = session.view.history
     t_mid = float(h["t"][len(h["t"]) // 2])
     session.w_time.value = t_mid
-    st = X.flight_state_at(h, t_mid)
-    np.testing.assert_allclose(session.h_marker.position, st["r"] / X.MOON_UNIT_M, rtol=1e-6)
+    st = view.flight_state_at(h, t_mid)
+    np.testing.assert_allclose(session.scene_view.h_marker.position, st["r"] / scene.MOON_UNIT_M, rtol=1e-6)
     assert f"h = {st['altitude'] / 1e3:.2f} km" in session.w_time_readout.content
     assert session.w_time.max == pytest.approx(float(h["t"][-1]))
-    session.w_view.value = X.VIEWS[0]
+    session.w_view.value = scene.VIEWS[0]
 
 
 def test_flight_state_interpolates_history():
@@ -195,10 +196,10 @@ def test_flight_state_interpolates_history():
     h = ev.flight.history
     i = 5
     t = 0.5 * (h["t"][i] + h["t"][i + 1])
-    st = X.flight_state_at(h, t)
+    st = view.flight_state_at(h, t)
     assert st["altitude"] == pytest.approx(0.5 * (h["altitude"][i] + h["altitude"][i + 1]))
     np.testing.assert_allclose(st["r"], 0.5 * (h["r"][i] + h["r"][i + 1]))
-    assert X.flight_state_at(h, 1e9)["t"] == h["t"][-1] and X.flight_state_at(None, 0.0) is None
+    assert view.flight_state_at(h, 1e9)["t"] == h["t"][-1] and view.flight_state_at(None, 0.0) is None
 
 
 def test_exports_round_trip(session):
@@ -216,7 +217,7 @@ def test_exports_round_trip(session):
 
 def test_plots_hold_model_histories(session):
     ev = session.view.evaluation
-    b = X.burn_series(ev)
+    b = charts.burn_series(ev)
     t, F, mdot, mdot_ox = session.w_plots["thrust"].data
     np.testing.assert_allclose(F, b["thrust"] / 1e3)
     np.testing.assert_allclose(mdot, b["mdot_ox"] + b["mdot_fu"])
@@ -226,7 +227,7 @@ def test_plots_hold_model_histories(session):
     tp, pc, dt = session.w_plots["pressure"].data
     np.testing.assert_allclose(pc, b["p_c"] / 1e5)
     ta, alt = session.w_plots["altitude"].data
-    np.testing.assert_allclose(alt, X.flown_history(ev.flight.history)["altitude"] / 1e3)
+    np.testing.assert_allclose(alt, view.flown_history(ev.flight.history)["altitude"] / 1e3)
 
 
 def test_two_sessions_are_independent(app):
@@ -263,23 +264,23 @@ def test_saved_session_designs(tmp_path):
     e = d.replace(t_co=2000.0)
     (tmp_path / "20251213_lox-wax_s1.json").write_text(json.dumps({"status": "running", "design": e.to_dict()}))
     (tmp_path / "20251213_lox-wax_s2.json").write_text(json.dumps({"status": "running", "design": None}))
-    assert X.saved_session_designs(tmp_path) == {"session run1": d, "session 20251213_lox-wax_s1": e}
-    assert X.saved_session_designs(tmp_path / "missing") == {}
+    assert state.saved_session_designs(tmp_path) == {"session run1": d, "session 20251213_lox-wax_s1": e}
+    assert state.saved_session_designs(tmp_path / "missing") == {}
 
 
 def test_switch_propellant_keeps_relative_a():
     d = get_preset("paper-lox-wax")
-    e = X.switch_propellant(d, "h2o2-hdpe")
+    e = state.switch_propellant(d, "h2o2-hdpe")
     lo0, hi0 = PROPELLANTS["lox-wax"].a_bounds
     lo1, hi1 = PROPELLANTS["h2o2-hdpe"].a_bounds
     assert (e.a - lo1) / (hi1 - lo1) == pytest.approx((d.a - lo0) / (hi0 - lo0))
     assert e.replace(a=d.a, propellant="lox-wax") == d
     with pytest.raises(ValueError, match="propellant"):
-        X.switch_propellant(d, "kerosene")
+        state.switch_propellant(d, "kerosene")
 
 
 def test_cli_parser_and_opening_design(tmp_path):
-    from explorer import cmd_explore
+    from explorer.cli import explore as cmd_explore
 
     parser = argparse.ArgumentParser()
     cmd_explore.add_parser(parser.add_subparsers(dest="command"))
@@ -302,7 +303,7 @@ def test_cli_parser_and_opening_design(tmp_path):
 
 def test_flown_history_stops_at_the_surface():
     ev = evaluate_design(get_preset("paper-lox-wax"))  # its coast arc dips below the surface
-    h = X.flown_history(ev.flight.history)
+    h = view.flown_history(ev.flight.history)
     alt = h["altitude"]
     assert np.all(alt[1:-1] >= 0.0) and alt[-1] < 0.0 and len(alt) < len(ev.flight.history["altitude"])
     assert all(len(h[k]) == len(alt) for k in ("t", "r", "phase", "speed"))

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from explorer.report_spec import ROWS
 from model import ballistics as bl
 from model.design import DESIGN_SPACE, Design
 from model.motor import MotorReason, evaluate_motor, evaluate_motor_design, time_integral
@@ -31,8 +32,8 @@ TOL = {
     },
 }
 
-SCALE = {"F_max_kN": ("F_max", 1e-3), "p_c_avg_bar": ("p_c_avg", 1e-5), "r_dot_avg_mm_s": ("r_dot_avg", 1e3),
-         "I_tot_kNs": ("I_tot", 1e-3)}
+#: paper key -> (report key, SI -> paper unit), from the one report spec
+SCALE = {r.paper: (r.key, r.factor) for r in ROWS}
 
 
 def paper_motor(prop):

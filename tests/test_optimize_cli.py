@@ -8,7 +8,8 @@ import signal
 import numpy as np
 import pytest
 
-from explorer import cli, cmd_optimize
+from explorer import cli
+from explorer.cli import optimize as cmd_optimize
 from model.design import Design
 from model.evaluate import evaluate
 from model.study import convergence, run_optimization
@@ -19,7 +20,7 @@ N, K = 24, 3  # tiny population, few iterations: seconds
 @pytest.fixture(autouse=True)
 def _wired(monkeypatch):
     # the lead wires "optimize" into COMMANDS; make sure it is there for these tests
-    monkeypatch.setitem(cli.COMMANDS, "optimize", "explorer.cmd_optimize")
+    monkeypatch.setitem(cli.COMMANDS, "optimize", "explorer.cli.optimize")
     for k, v in list(cli.COMMANDS.items()):
         if k == "sensitivity":  # registered by cmd_optimize.add_parser itself
             monkeypatch.delitem(cli.COMMANDS, k)

@@ -176,7 +176,7 @@ def test_of_st_against_independent_stoichiometry():
 def test_propellants_command_json_and_png(tmp_path, capsys):
     import argparse
 
-    from explorer import cmd_propellants
+    from explorer.cli import propellants as cmd_propellants
 
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="command")

@@ -20,10 +20,13 @@ os.environ["TELEMETRY_ENABLED"] = "false"
 import numpy as np
 import pytest
 
-from explorer import cmd_sessions
-from explorer import sessions as S
-from explorer.streaming import (DEFAULT_CLOUD_AXES, LiveViewer, RerunStreamer, add_rerun_arguments,
-                                rerun_binary, streamer_from_args)
+from explorer.cli import sessions as cmd_sessions
+from explorer.cli.rerun_options import add_rerun_arguments, streamer_from_args
+from explorer.recording import sessions as S
+from explorer.recording import store
+from explorer.recording.blueprint import DEFAULT_CLOUD_AXES
+from explorer.recording.streamer import RerunStreamer
+from explorer.recording.viewer import LiveViewer, rerun_binary
 from model.design import Design
 from model.evaluate import evaluate
 from model.study import default_options
@@ -99,7 +102,7 @@ def test_recording_reads_back_with_expected_entities_and_iterations(finished):
     assert rec.rrd_path.name.endswith(f"_{PROP}_s5.rrd")
     r = rrd_verify(rec.rrd_path)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert S.has_footer(rec.rrd_path)
+    assert store.has_footer(rec.rrd_path)
     ents = read_rrd(rec.rrd_path)
     assert EXPECTED <= set(ents), sorted(EXPECTED - set(ents))
     for path in ("/convergence/cost/best", "/particles/pso", "/particles/ga"):
@@ -120,7 +123,7 @@ def test_recording_reads_back_with_expected_entities_and_iterations(finished):
 def test_json_round_trips_into_the_evaluator(finished):
     folder, d, rec = finished
     j = json.loads(rec.json_path.read_text())
-    assert j["format"] == S.SESSION_FORMAT and j["status"] == "finished"
+    assert j["format"] == store.SESSION_FORMAT and j["status"] == "finished"
     assert j["seed"] == 5 and j["settings"]["particles"] == N and j["settings"]["iterations"] == 3
     design = Design.from_dict(j["design"])
     ev = evaluate(design.to_array()[None, :], design.propellant)
@@ -129,7 +132,7 @@ def test_json_round_trips_into_the_evaluator(finished):
     assert float(ev.lam[0]) == pytest.approx(j["best_lambda"], rel=1e-12)
     assert float(ev.lam[0]) == pytest.approx(logged, rel=1e-12)
     assert float(ev.cost[0]) == pytest.approx(j["best_cost"], rel=1e-12)
-    assert S.best_design(rec.name, folder) == design
+    assert store.best_design(rec.name, folder) == design
 
 
 def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
@@ -147,7 +150,7 @@ def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
     assert rec.checkpoint_path.exists()
     assert rrd_verify(rec.rrd_path).returncode == 0
     assert read_rrd(rec.rrd_path)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
-    assert [r["status"] for r in S.list_sessions(tmp_path, examples=False)] == ["stopped"]
+    assert [r["status"] for r in store.list_sessions(tmp_path, examples=False)] == ["stopped"]
 
     d2, rec2 = S.resume_session(rec.name, sessions_dir=tmp_path)
     assert d2["status"] == "finished" and d2["iterations_done"] == 5 and d2["resumed_from"] == rec.name
@@ -167,7 +170,7 @@ def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
 def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     script = textwrap.dedent(f"""
         import os, signal
-        from explorer.sessions import run_session
+        from explorer.recording.sessions import run_session
         from model.study import default_options
         def crash(st):
             if st.iteration == 2:
@@ -178,17 +181,17 @@ def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
     p = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
     assert p.returncode == -9, p.stderr
-    (row,) = S.list_sessions(tmp_path, examples=False)
+    (row,) = store.list_sessions(tmp_path, examples=False)
     assert row["status"] == "interrupted"
     rrd = row["recording"]
-    assert not S.has_footer(rrd)
+    assert not store.has_footer(rrd)
     # rerun reads the cut stream: every iteration that was flushed is there
     assert read_rrd(rrd)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
-    assert S.resolve_recording(rrd, tmp_path) == rrd.resolve()
-    assert S.repair_recording(rrd) is True
+    assert store.resolve_recording(rrd, tmp_path) == rrd.resolve()
+    assert store.repair_recording(rrd) is True
     assert rrd_verify(rrd).returncode == 0
     assert read_rrd(rrd)["/convergence/cost/best"]["iterations"] == [0, 1, 2]
-    assert S.repair_recording(rrd) is False
+    assert store.repair_recording(rrd) is False
     # the interrupted session resumes from its checkpoint (iteration 1 or 2 was saved)
     d2, rec2 = S.resume_session(row["name"], iterations=3, sessions_dir=tmp_path)
     assert d2["status"] == "finished" and d2["iterations_done"] == 3
@@ -236,20 +239,20 @@ def test_bad_input_gives_clear_errors(tmp_path):
     folder = tmp_path / "sessions"
     folder.mkdir()
     with pytest.raises(ValueError, match="not inside the sessions folder"):
-        S.resolve_recording(outside, folder)
+        store.resolve_recording(outside, folder)
     with pytest.raises(ValueError, match="does not exist"):
-        S.resolve_recording(folder / "missing.rrd", folder)
+        store.resolve_recording(folder / "missing.rrd", folder)
     (folder / "junk.rrd").write_bytes(b"this is not a recording")
     with pytest.raises(ValueError, match="corrupt"):
-        S.resolve_recording("junk.rrd", folder)
+        store.resolve_recording("junk.rrd", folder)
     (folder / "trunc.rrd").write_bytes(b"RRF2\x00\x29garbage")
     with pytest.raises(ValueError, match="corrupt"):
-        S.resolve_recording("trunc", folder)
+        store.resolve_recording("trunc", folder)
     (folder / "bad.json").write_text("{not json")
-    rows = {r["name"]: r for r in S.list_sessions(folder)}
+    rows = {r["name"]: r for r in store.list_sessions(folder)}
     assert rows["bad"]["status"] == "corrupt" and "corrupt" in rows["bad"]["message"]
     with pytest.raises(ValueError, match="corrupt"):
-        S.load_session("bad", folder)
+        store.load_session("bad", folder)
 
 
 def test_sessions_command_lists_and_replay_refuses_outside(finished, tmp_path, capsys):
@@ -268,7 +271,7 @@ def test_sessions_command_lists_and_replay_refuses_outside(finished, tmp_path, c
 
 def test_replay_server_binds_localhost_and_stops(finished):
     folder, d, rec = finished
-    path = S.resolve_recording(rec.rrd_path, folder)
+    path = store.resolve_recording(rec.rrd_path, folder)
     with LiveViewer("web", paths=[path]) as v:
         assert v.url.startswith(f"http://127.0.0.1:{v.web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A")
         page = urllib.request.urlopen(f"http://127.0.0.1:{v.web_port}/", timeout=10).read().decode()
@@ -309,7 +312,7 @@ class FakeSession:
 def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
     import viser
 
-    from explorer.optimise_panel import add_optimise_panel
+    from explorer.app.optimise_panel import add_optimise_panel
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     api = FakeSession()
@@ -348,14 +351,14 @@ def test_shipped_example_session_replays_and_round_trips(tmp_path):
     folder = example_sessions_dir()
     path = folder / "example_lox-wax.rrd"
     assert path.exists()  # shipped: package data in a wheel, sessions/ in a checkout
-    assert S.resolve_recording(path) == path.resolve()
+    assert store.resolve_recording(path) == path.resolve()
     # found by name from any sessions folder, listed as an example, but never a foreign file
-    assert S.resolve_recording("example_lox-wax", tmp_path) == path.resolve()
-    rows = [r for r in S.list_sessions(tmp_path) if r["example"]]
+    assert store.resolve_recording("example_lox-wax", tmp_path) == path.resolve()
+    rows = [r for r in store.list_sessions(tmp_path) if r["example"]]
     assert [r["name"] for r in rows] == ["example_lox-wax"] and rows[0]["status"] == "finished"
-    assert S.list_sessions(tmp_path, examples=False) == []
-    assert S.has_footer(path) and path.stat().st_size < 5 * 2**20
-    j = S.load_session("example_lox-wax", folder)
+    assert store.list_sessions(tmp_path, examples=False) == []
+    assert store.has_footer(path) and path.stat().st_size < 5 * 2**20
+    j = store.load_session("example_lox-wax", folder)
     assert j["status"] == "finished"
     design = Design.from_dict(j["design"])
     ev = evaluate(design.to_array()[None, :], design.propellant)

@@ -1,17 +1,12 @@
 """`lunar-ascent evaluate`: full report (Tables 5-7 style) of one design."""
 from __future__ import annotations
 
-import json
-import math
-
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import evaluate_design
-from model.presets import PAPER_RESULTS, get_preset, preset_names
+from model.jsonio import dumps
+from model.presets import get_preset, preset_names
 
-from .cmd_motor import TABLE6, TABLE7
-
-TABLE5 = [("v_i", "m/s"), ("v_f", "m/s"), ("dv_grav", "m/s"), ("dv_mis", "m/s"), ("dv_prop", "m/s")]
-
+from ..report_spec import TABLES, paper_values, text_table
 
 def add_parser(sub):
     p = sub.add_parser("evaluate", help="evaluate one design: motor, trajectory, payload ratio and cost")
@@ -19,7 +14,8 @@ def add_parser(sub):
     g.add_argument("--preset", help=f"named design: {', '.join(preset_names())}")
     g.add_argument("--design", metavar="FILE", help="design JSON (a report or result.json also works)")
     p.add_argument("--propellant", default=None, help="propellant, if the design file does not name it")
-    p.add_argument("--json", action="store_true", help="print one JSON object (SI units; docs/cli.md)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (SI units; non-finite numbers as null; docs/cli.md)")
     p.set_defaults(run=run)
 
 
@@ -27,12 +23,6 @@ def load(args) -> Design:
     if args.preset:
         return get_preset(args.preset)
     return Design.load(args.design, args.propellant)
-
-
-def _json_safe(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
-    return v
 
 
 def format_report(rep: dict, design: Design, paper: dict | None) -> str:
@@ -52,24 +42,9 @@ def format_report(rep: dict, design: Design, paper: dict | None) -> str:
               f"{m}a_x max = {rep['a_x_max_g']:.3f} g (limit 5 g)   TVC max = {rep['tvc_max_deg']:.1f} deg",
               f"{m}orbit: periapsis {rep['periapsis_alt'] / 1e3:.2f} km, apoapsis {rep['apoapsis_alt'] / 1e3:.2f} km,"
               f" inclination {rep['inclination_deg']:.4f} deg",
-              "", "Table 5 (delta-v budget)" + ("          paper" if paper else "")]
-    for k, unit in TABLE5:
-        row = f"{m}{k + ' [' + unit + ']':<18}{rep[k]:>10.1f}"
-        if paper:
-            row += f"{paper[k]:>12.1f}"
-        lines.append(row)
-    lines += ["", "Table 6 (mass budget, dimensions)" + ("   paper" if paper else "")]
-    for k, unit, f in TABLE6:
-        row = f"{m}{k + ' [' + unit + ']':<18}{rep[k] * f:>10.4g}"
-        if paper:
-            row += f"{paper[k]:>12.4g}"
-        lines.append(row)
-    lines += ["", "Table 7 (averages over both burns)" + ("  paper" if paper else "")]
-    for k, unit, f, pk in TABLE7:
-        row = f"{m}{k + ' [' + unit + ']':<18}{rep[k] * f:>10.4g}"
-        if paper:
-            row += f"{paper[pk]:>12.4g}"
-        lines.append(row)
+              ]
+    for table in TABLES.values():
+        lines += [""] + text_table(table, rep, paper, indent=m)
     return "\n".join(lines)
 
 
@@ -78,8 +53,8 @@ def run(args) -> int:
     ev = evaluate_design(design, record=False)
     rep = ev.report(0)
     if args.json:
-        print(json.dumps({k: _json_safe(v) for k, v in rep.items()}, indent=2))
+        print(dumps(rep))  # non-finite numbers as null (docs/cli.md)
     else:
-        paper = PAPER_RESULTS[design.propellant] if (args.preset or "").startswith("paper-") else None
+        paper = paper_values(design.propellant) if (args.preset or "").startswith("paper-") else None
         print(format_report(rep, design, paper))
     return 0

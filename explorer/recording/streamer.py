@@ -17,8 +17,10 @@ fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequ
 * only when the best design improved: that design is re-evaluated once with
   ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase)
   around the Moon (``scene/moon``) and the target orbit ring (``scene/target_orbit``) is
-  logged, with its motor histories (``motor/*``) and a markdown table of the design
-  (``best/design``).
+  logged, with its motor histories (``motor/*``) and a markdown table of the design and
+  its Tables 5-7 (``best/design``, rows from :mod:`explorer.report_spec`). Phase names
+  and colours come from :mod:`explorer.style`, the target orbit ring from
+  :mod:`explorer.shapes` (the explorer draws the same ones).
 
 Motor histories (thrust, mass flows, O/F, chamber pressure) are drawn as 2-D line strips
 (``motor/<quantity>/curve``, x = burning time [s], y scaled to a fixed panel height, with
@@ -30,8 +32,9 @@ the motor of the best design at that iteration, next to its arc.
 Everything goes through one :class:`rerun.RecordingStream` per run with a fresh
 ``recording_id`` (two streams without explicit ids would merge). Sinks: an .rrd file
 (flushed after every iteration, so a stopped or crashed run leaves the iterations done
-readable) and optionally a live gRPC sink (:class:`LiveViewer`). The default layout is
-built by :func:`default_blueprint`, kept apart from the logging code.
+readable) and optionally a live gRPC sink (:class:`explorer.recording.viewer.LiveViewer`).
+The default layout is built by :func:`explorer.recording.blueprint.default_blueprint`,
+kept apart from the logging code.
 
 Cost: per iteration a few scalar rows and the two point clouds (subsampled to
 ``cloud_max_points``); the record=True re-evaluation (~0.1 s) happens only on improvement.
@@ -39,55 +42,33 @@ Cost: per iteration a few scalar rows and the two point clouds (subsampled to
 """
 from __future__ import annotations
 
-import argparse
-import atexit
 import math
 import os
-import shutil
-import socket
-import subprocess
-import sys
 import threading
 import time
-import urllib.parse
-import urllib.request
 import uuid
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
 import rerun as rr
-import rerun.blueprint as rrb
 
 from model.design import DESIGN_SPACE, Design
-from model.evaluate import Reason, evaluate, reason_text
+from model.evaluate import evaluate
 from model.mission import DEFAULT_MISSION, Mission
 
-__all__ = [
-    "APP_ID",
-    "DEFAULT_CLOUD_AXES",
-    "LiveViewer",
-    "RerunStreamer",
-    "add_rerun_arguments",
-    "default_blueprint",
-    "design_markdown",
-    "free_port",
-    "rerun_binary",
-    "streamer_from_args",
-    "viewer_url",
-]
+from ..report_spec import TABLES, markdown_table
+from ..shapes import launch_site, target_orbit_ring
+from ..style import PHASES, colormap
+from .blueprint import DEFAULT_CLOUD_AXES, default_blueprint
+
+__all__ = ["APP_ID", "RerunStreamer", "design_markdown"]
 
 #: rerun application id of every lunar-ascent optimisation recording.
 APP_ID = "lunar-ascent-optimize"
 
-#: Design variables of the particle-cloud projection (x, y, z of ``particles/*``).
-DEFAULT_CLOUD_AXES = ("L_g", "mdot_ox0", "t_1")
-
 _KM = 1.0e-3  #: scene unit: km per m
-_PHASES = ("vertical rise", "pitch-over", "BLT guidance", "coast", "circularisation")
-_PHASE_COLORS = np.array([[255, 90, 60], [255, 170, 40], [80, 200, 255], [170, 170, 170], [120, 255, 120]],
-                         dtype=np.uint8)
 # motor history panels: (entity, label, unit, scale from SI, BurnHistory fields)
 _MOTOR_PANELS = (
     ("thrust", "thrust", "kN", 1e-3, ("thrust",)),
@@ -96,175 +77,6 @@ _MOTOR_PANELS = (
     ("p_c", "chamber pressure", "bar", 1e-5, ("p_c",)),
 )
 _PANEL_W, _PANEL_H, _PANEL_GAP = 100.0, 40.0, 22.0  # 2-D panel size in view units
-
-
-# --------------------------------------------------------------------------------------
-# helpers
-# --------------------------------------------------------------------------------------
-# 9-point samples of matplotlib's viridis and magma (RGB 0-255): interpolated here so that
-# streaming does not import matplotlib (0.5 s) in the optimiser's thread
-_CMAPS = {
-    "viridis": np.array([[68, 1, 84], [71, 45, 123], [59, 82, 139], [44, 114, 142], [33, 145, 140],
-                         [40, 174, 128], [94, 201, 98], [173, 220, 48], [253, 231, 37]], float),
-    "magma": np.array([[0, 0, 4], [29, 17, 71], [81, 18, 124], [131, 38, 129], [183, 55, 121],
-                       [231, 82, 99], [252, 137, 97], [254, 196, 136], [252, 253, 191]], float),
-}
-
-
-def _colormap(u: np.ndarray, name: str) -> np.ndarray:
-    """RGB uint8 colours of u in [0, 1] (piecewise-linear viridis / magma)."""
-    lut = _CMAPS[name]
-    g = np.linspace(0.0, 1.0, len(lut))
-    u = np.clip(np.asarray(u, float), 0.0, 1.0)
-    return np.stack([np.interp(u, g, lut[:, c]) for c in range(3)], axis=-1).astype(np.uint8)
-
-
-def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port that was free on ``host`` a moment ago."""
-    with socket.socket() as s:
-        s.bind((host, 0))
-        return int(s.getsockname()[1])
-
-
-def rerun_binary() -> str:
-    """Path of the ``rerun`` executable shipped in the rerun-sdk wheel (rerun_cli package).
-
-    The ``rerun`` console script is a Python wrapper that runs the binary as a *child*:
-    terminating the wrapper would orphan the server, so we start the binary directly.
-    """
-    env = os.environ.get("RERUN_CLI_PATH")
-    if env:
-        return env
-    try:
-        import rerun_cli
-
-        p = Path(rerun_cli.__file__).parent / "rerun"
-        if p.exists():
-            return str(p)
-    except ImportError:  # pragma: no cover - wheel without the CLI
-        pass
-    found = shutil.which("rerun")
-    if not found:
-        raise ValueError("the rerun executable was not found; install rerun-sdk>=0.41,<0.42")
-    return found
-
-
-def viewer_url(web_port: int, grpc_url: str, host: str = "127.0.0.1") -> str:
-    """URL of the bundled web viewer on ``web_port`` connected to ``grpc_url``."""
-    return f"http://{host}:{web_port}/?url={urllib.parse.quote(grpc_url, safe='')}"
-
-
-def _wait_port(host: str, port: int, timeout: float, proc: subprocess.Popen | None = None) -> None:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if proc is not None and proc.poll() is not None:
-            raise RuntimeError(f"the rerun server exited early with code {proc.returncode}")
-        try:
-            with socket.create_connection((host, port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise RuntimeError(f"the rerun server did not listen on {host}:{port} within {timeout:g} s")
-
-
-class LiveViewer:
-    """A rerun server in a child process, bound to 127.0.0.1, that a stream connects to.
-
-    ``mode="web"``: ``rerun --serve-web`` hosts a gRPC proxy (``grpc_url``) and the web
-    viewer bundled in the wheel (``url``, open it in a browser). ``mode="native"``: the
-    native viewer window, listening on ``grpc_url``. ``paths`` (replay) are .rrd files
-    the server loads instead of waiting for a live stream. :meth:`stop` ends the child
-    (SIGINT, then SIGKILL) — call it, or use the object as a context manager.
-    """
-
-    def __init__(self, mode: str = "web", grpc_port: int | None = None, web_port: int | None = None,
-                 paths: Sequence[str | os.PathLike] = (), host: str = "127.0.0.1",
-                 server_memory_limit: str = "1GiB", startup_timeout: float = 20.0, quiet: bool = True):
-        if mode not in ("web", "native"):
-            raise ValueError(f"mode = {mode!r} is not allowed; allowed: web, native")
-        self.mode, self.host = mode, host
-        self.grpc_port = int(grpc_port) if grpc_port else free_port(host)
-        self.web_port = (int(web_port) if web_port else free_port(host)) if mode == "web" else None
-        cmd = [rerun_binary(), *[str(p) for p in paths], "--bind", host, "--port", str(self.grpc_port)]
-        if mode == "web":
-            cmd += ["--serve-web", "--web-viewer-port", str(self.web_port),
-                    "--server-memory-limit", server_memory_limit]
-        env = dict(os.environ)
-        env.setdefault("CI", "1")  # rerun's analytics pipeline is off when CI is set (re_analytics)
-        out = subprocess.DEVNULL if quiet else None
-        self.cmd = cmd
-        self.proc = subprocess.Popen(cmd, stdout=out, stderr=out, stdin=subprocess.DEVNULL, env=env)
-        atexit.register(self.stop)  # never leave a server behind when the process exits
-        try:
-            _wait_port(host, self.grpc_port, startup_timeout, self.proc)
-            if self.web_port:
-                _wait_port(host, self.web_port, startup_timeout, self.proc)
-        except BaseException:
-            self.stop()
-            raise
-
-    @property
-    def grpc_url(self) -> str:
-        return f"rerun+http://{self.host}:{self.grpc_port}/proxy"
-
-    @property
-    def url(self) -> str | None:
-        """Web-viewer URL (None for the native viewer)."""
-        return viewer_url(self.web_port, self.grpc_url, self.host) if self.web_port else None
-
-    @property
-    def running(self) -> bool:
-        return self.proc.poll() is None
-
-    def stop(self, timeout: float = 5.0) -> None:
-        if self.proc.poll() is not None:
-            return
-        import signal
-
-        self.proc.send_signal(signal.SIGINT)  # rerun shuts down cleanly on SIGINT (not on SIGTERM)
-        try:
-            self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(timeout)
-
-    def __enter__(self) -> "LiveViewer":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.stop()
-
-
-# --------------------------------------------------------------------------------------
-# blueprint (layout only: no logging here)
-# --------------------------------------------------------------------------------------
-def default_blueprint(cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES) -> rrb.Blueprint:
-    """The first layout of a recording: 3-D ascent scene and particle cloud, convergence
-    time series, motor histories of the best design and the best design as markdown."""
-    ax = ", ".join(cloud_axes)
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="scene", name="best ascent arc (km)"),
-                rrb.Spatial3DView(origin="particles", name=f"particles: {ax} (scaled 0-1)"),
-                row_shares=[3, 2],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="convergence/cost", contents="$origin/best", name="best cost"),
-                rrb.TimeSeriesView(origin="convergence/lambda", name="best lambda = m_u / m_0"),
-                rrb.TimeSeriesView(origin="convergence/feasible_share", name="feasible share of the batch"),
-                rrb.TimeSeriesView(origin="convergence/errors", name="log10(terminal error / tolerance)"),
-            ),
-            rrb.Vertical(
-                rrb.TextDocumentView(origin="best/design", name="best design"),
-                rrb.Spatial2DView(origin="motor", name="motor histories of the best design"),
-                row_shares=[1, 1],
-            ),
-            column_shares=[4, 3, 3],
-        ),
-        rrb.TimePanel(timeline="iteration"),
-        collapse_panels=False,
-    )
 
 
 # --------------------------------------------------------------------------------------
@@ -284,6 +96,9 @@ def design_markdown(design: Design, report: dict | None = None, iteration: int |
               "|---|---:|---|---|"]
     for v in DESIGN_SPACE.variables:
         lines.append(f"| {v.symbol} | {getattr(design, v.name):.6g} | {v.unit} | {v.description} |")
+    if report is not None:
+        for table in TABLES.values():
+            lines += ["", f"### Table {table.number}: {table.title}", "", markdown_table(table, report)]
     return "\n".join(lines) + "\n"
 
 
@@ -297,7 +112,8 @@ class RerunStreamer:
     ----------
     propellant : propellant of the run (for the best design's re-evaluation).
     path : .rrd file to write (created; an existing file is refused), or None.
-    grpc_url : a live rerun server to stream to as well (e.g. :attr:`LiveViewer.grpc_url`).
+    grpc_url : a live rerun server to stream to as well (e.g.
+        :attr:`explorer.recording.viewer.LiveViewer.grpc_url`).
     recording_id : default a fresh uuid4 (one recording per run). A resumed run may pass
         the id of the run it continues, so both files open as one recording.
     cloud_axes : three design-variable names of the particle projection.
@@ -380,18 +196,15 @@ class RerunStreamer:
     # ---------------------------------------------------------------- static scene
     def _log_static(self) -> None:
         rec, m = self.rec, self.mission
-        R, r_t = m.R_moon * _KM, m.r_target * _KM
+        R = m.R_moon * _KM
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log("scene/moon", rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[[150, 150, 160]],
                                               fill_mode="solid"), static=True)
-        th = np.linspace(0.0, 2.0 * np.pi, 361)
-        inc = math.radians(m.inclination_target_deg)
-        ring = np.stack([r_t * np.cos(th), r_t * np.sin(th) * math.cos(inc), r_t * np.sin(th) * math.sin(inc)], 1)
+        ring = target_orbit_ring(m) * _KM
         rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=[1.5],
                                                       labels=[f"target orbit, h = {m.h_target * _KM:g} km"]),
                 static=True)
-        lat = math.radians(m.launch_latitude_deg)
-        rec.log("scene/launch_site", rr.Points3D([[R * math.cos(lat), 0.0, R * math.sin(lat)]], radii=[8.0],
+        rec.log("scene/launch_site", rr.Points3D([launch_site(m) * _KM], radii=[8.0],
                                                  colors=[[255, 60, 60]], labels=["launch site"]), static=True)
         # particle space: unit cube with labelled axes
         rec.log("particles", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -477,7 +290,7 @@ class RerunStreamer:
     def _cost_colors(self, cost: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
         c = np.log10(np.maximum(cost, 1e-12))
         u = (c - lo) / max(hi - lo, 1e-9)
-        return _colormap(0.2 + 0.8 * (1.0 - u), cmap)  # bright = low cost; skip the darkest fifth
+        return colormap(0.2 + 0.8 * (1.0 - u), cmap)  # bright = low cost; skip the darkest fifth
 
     _CLOUD_STYLES = (("viridis", 0.008), ("magma", 0.005))  # (colour map, radius) by population order
 
@@ -517,15 +330,15 @@ class RerunStreamer:
             r = np.asarray(h["r"]) * _KM
             ph = np.asarray(h["phase"])
             strips, colors, labels = [], [], []
-            for p in range(len(_PHASES)):
-                idx = np.nonzero(ph == p)[0]
+            for phase in PHASES:
+                idx = np.nonzero(ph == phase.code)[0]
                 if idx.size == 0:
                     continue
                 # join each phase to the next one's first point so the arc has no gaps
                 idx = np.append(idx, min(idx[-1] + 1, len(ph) - 1))
                 strips.append(r[idx])
-                colors.append(_PHASE_COLORS[p])
-                labels.append(_PHASES[p])
+                colors.append(phase.color)
+                labels.append(phase.name)
             rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=[2.0], labels=labels))
             rec.log("scene/best_end", rr.Points3D([r[-1]], radii=[10.0], colors=[[255, 255, 0]],
                                                   labels=[f"end: h = {report['h_f'] * _KM:.2f} km, "
@@ -608,54 +421,3 @@ class RerunStreamer:
         if exc_type is not None:
             self.log_status("failed", f"{exc_type.__name__}: {exc}")
         self.close()
-
-
-# --------------------------------------------------------------------------------------
-# CLI glue for `lunar-ascent optimize`
-# --------------------------------------------------------------------------------------
-def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--rerun`` / ``--spawn`` / ``--session`` / ``--rerun-port`` / ``--web-port`` /
-    ``--sessions-dir`` for ``lunar-ascent optimize``."""
-    g = parser.add_argument_group("rerun streaming (docs/sessions.md)")
-    m = g.add_mutually_exclusive_group()
-    m.add_argument("--rerun", action="store_true",
-                   help="stream the run live to rerun's web viewer served on 127.0.0.1 (prints the URL) "
-                        "and save it as a session in sessions/")
-    m.add_argument("--spawn", action="store_true",
-                   help="stream the run live to rerun's native viewer and save it as a session")
-    m.add_argument("--session", action="store_true",
-                   help="only save the run as a session (sessions/<utc>_<propellant>_s<seed>.rrd + .json)")
-    g.add_argument("--rerun-port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
-    g.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
-    g.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
-
-
-def streamer_from_args(args, propellant: str, seed: int, settings: dict | None = None):
-    """The session recorder for ``lunar-ascent optimize`` flags, or None without them.
-
-    Returns an :class:`explorer.sessions.SessionRecorder` (a callback; call
-    ``.finish(result)`` / ``.fail(exc)`` at the end, or use it as a context manager),
-    which owns a :class:`RerunStreamer` and, with ``--rerun``/``--spawn``, a
-    :class:`LiveViewer`; the web URL is printed to stderr.
-    """
-    if not (getattr(args, "rerun", False) or getattr(args, "spawn", False) or getattr(args, "session", False)):
-        return None
-    from explorer.sessions import SessionRecorder
-
-    live = None
-    if args.rerun or args.spawn:
-        live = LiveViewer("web" if args.rerun else "native", grpc_port=args.rerun_port,
-                          web_port=getattr(args, "web_port", None))
-    try:
-        recorder = SessionRecorder(propellant, seed, settings or {}, sessions_dir=args.sessions_dir, live=live,
-                                   own_live=True)
-    except BaseException:
-        if live is not None:
-            live.stop()
-        raise
-    if live is not None and live.url:
-        print(f"rerun web viewer (live): {live.url}", file=sys.stderr)
-    elif live is not None:
-        print(f"rerun native viewer listening on {live.grpc_url}", file=sys.stderr)
-    print(f"session: {recorder.rrd_path}", file=sys.stderr)
-    return recorder

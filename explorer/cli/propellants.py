@@ -2,8 +2,9 @@
 (Sec. 2.3) and the Fig. 3 plot (Isp and volumetric Isp, Eq. 23, against O/F)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from model.jsonio import dumps
 
 
 def add_parser(subparsers):
@@ -80,8 +81,8 @@ def plot(path, p_c: float = 5e5, eps: float = 30.0) -> Path:
 def run(args) -> int:
     res = summary()
     if args.json:
-        print(json.dumps({k: {kk: v[kk] for kk in ("isp_peak_s", "of_at_peak", "paper_isp_peak_s")}
-                          for k, v in res.items()}, indent=2))
+        print(dumps({k: {kk: v[kk] for kk in ("isp_peak_s", "of_at_peak", "paper_isp_peak_s")}
+                     for k, v in res.items()}))
     else:
         print("peak vacuum Isp at p_c = 5 bar, eps = 30, eta_c* = eta_CF = 1 (Sec. 2.3)")
         print(f"{'propellant':<12} {'Isp [s]':>9} {'O/F':>6} {'paper [s]':>10} {'diff':>8}")

@@ -2,7 +2,7 @@
 
 Usage in a sub-command module::
 
-    from explorer.backend_cli import add_backend_arguments, evaluator_from_args
+    from explorer.cli.backend import add_backend_arguments, evaluator_from_args
 
     def add_parser(sub):
         p = sub.add_parser("optimize", ...)

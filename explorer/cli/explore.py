@@ -42,7 +42,8 @@ def run(args) -> int:
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port = {args.port} must be in [0, 65535]")
     design, label, prop = opening_design(args)
-    from explorer.app import ExplorerApp, default_design, serve
+    from explorer.app import ExplorerApp, serve
+    from explorer.app.state import default_design
     from model.evaluate import evaluate_design
 
     # Warm the model up (JIT and table loads) before anyone connects, so the first
@@ -50,7 +51,7 @@ def run(args) -> int:
     evaluate_design(design if design is not None else default_design(prop)[0])
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
                       sessions_dirs=args.sessions_dirs)
-    from explorer.optimise_panel import install_optimise_panel
+    from explorer.app.optimise_panel import install_optimise_panel
 
     install_optimise_panel(app)  # the "Optimise" panel of issue 6 in every tab
     serve(app)

@@ -8,12 +8,12 @@ import sys
 
 # sub-command name -> module (imported lazily so `--help` stays fast)
 COMMANDS = {
-    "motor": "explorer.cmd_motor",
-    "propellants": "explorer.cmd_propellants",
-    "evaluate": "explorer.cmd_evaluate",
-    "explore": "explorer.cmd_explore",
-    "optimize": "explorer.cmd_optimize",
-    "sessions": "explorer.cmd_sessions",
+    "motor": "explorer.cli.motor",
+    "propellants": "explorer.cli.propellants",
+    "evaluate": "explorer.cli.evaluate",
+    "explore": "explorer.cli.explore",
+    "optimize": "explorer.cli.optimize",  # also registers "sensitivity"
+    "sessions": "explorer.cli.sessions",  # also registers "replay"
 }
 
 

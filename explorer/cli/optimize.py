@@ -10,16 +10,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import signal
-import sys
 import threading
-import time
-from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 
-from explorer.backend_cli import add_backend_arguments, evaluator_from_args
 from explorer.paths import outputs_dir
 from model.evaluate import AscentProblem
 from model.jsonio import write_json_atomic
@@ -28,6 +22,10 @@ from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_of, ch
 from model.propellants import PROPELLANTS
 from model.sensitivity import sensitivity
 from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, default_iterations, default_options, run_optimization
+
+from .backend import add_backend_arguments, evaluator_from_args
+from .progress import Progress, sigint_stops
+from .rerun_options import add_rerun_arguments, streamer_from_args
 
 
 # --------------------------------------------------------------------------------------
@@ -110,8 +108,6 @@ def add_parser(sub) -> None:
                    help="continue from a checkpoint up to --iterations in total (seed, particles and "
                         "options come from the checkpoint)")
     add_backend_arguments(p)  # --dask ADDRESS / --workers N / --chunk-size (docs/cluster.md)
-    from explorer.streaming import add_rerun_arguments
-
     add_rerun_arguments(p)  # --rerun / --spawn / --session (docs/sessions.md)
     p.set_defaults(run=run)
 
@@ -136,101 +132,6 @@ def _add_algorithm(p: argparse.ArgumentParser) -> None:
                    help="optimiser: " + ", ".join(f"{a.name} ({a.label})" for a in ALGORITHMS.values())
                         + f"; default {DEFAULT_ALGORITHM} (or the checkpoint's when resuming); --set applies to "
                           "its options (docs/optimizer.md)")
-
-
-# --------------------------------------------------------------------------------------
-# progress bar (stderr, no dependency)
-# --------------------------------------------------------------------------------------
-def _fmt_time(s: float) -> str:
-    if not math.isfinite(s) or s < 0:
-        return "--:--"
-    s = int(round(s))
-    h, rem = divmod(s, 3600)
-    m, sec = divmod(rem, 60)
-    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m:02d}:{sec:02d}"
-
-
-class Progress:
-    """One-line progress on a terminal (redrawn at most every ``interval`` s); on a file or
-    pipe, one line every ``log_interval`` s so logs stay readable."""
-
-    def __init__(self, total: int, label: str = "", stream=None, interval: float = 0.25,
-                 log_interval: float = 10.0):
-        self.total = max(int(total), 0)
-        self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.interval = interval if self.tty else log_interval
-        self.t_start = time.perf_counter()
-        self.t_last = -math.inf
-        self.first = None  # (iteration, evaluations, time) of the first state seen
-        self.width = 0
-
-    def line(self, st) -> str:
-        now = time.perf_counter()
-        if self.first is None:
-            self.first = (st.iteration, st.evaluations, now)
-        it0, ev0, t0 = self.first
-        dt = now - t0
-        rate = (st.evaluations - ev0) / dt if dt > 0 else float("nan")
-        per_it = dt / (st.iteration - it0) if st.iteration > it0 else float("nan")
-        eta = per_it * (self.total - st.iteration)
-        bi = st.best_info
-        lam = bi.get("lambda")
-        lam_s = f"{lam:.4f}" if isinstance(lam, float) else "-"
-        feas = "yes" if bi.get("feasible") else "no"
-        share = f"{100 * st.feasible_share:4.1f}%" if st.feasible_share is not None else "-"
-        frac = st.iteration / self.total if self.total else 1.0
-        n = 20
-        bar = "#" * int(n * min(frac, 1.0)) + "." * (n - int(n * min(frac, 1.0)))
-        rate_s = f"{rate / 1e3:.1f}k" if math.isfinite(rate) else "-"
-        return (f"{self.label}[{bar}] {st.iteration}/{self.total}  best lambda {lam_s} feasible {feas}"
-                f" (batch {share})  cost {st.best_cost:.4g}  {rate_s} evals/s  "
-                f"elapsed {_fmt_time(now - self.t_start)} ETA {_fmt_time(eta)}")
-
-    def __call__(self, st):
-        now = time.perf_counter()
-        last = st.iteration >= self.total
-        if now - self.t_last < self.interval and not last and st.iteration > 0:
-            return None
-        self.t_last = now
-        s = self.line(st)
-        if self.tty:
-            pad = max(0, self.width - len(s))
-            self.stream.write("\r" + s + " " * pad)
-            self.width = len(s)
-        else:
-            self.stream.write(s + "\n")
-        self.stream.flush()
-        return None
-
-    def close(self):
-        if self.tty and self.width:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-@contextmanager
-def _sigint_stops(stop: threading.Event, stream=None):
-    """First Ctrl-C sets ``stop`` (the run ends after the current iteration and writes its
-    result); a second one raises KeyboardInterrupt as usual."""
-    stream = stream if stream is not None else sys.stderr
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        if stop.is_set():
-            raise KeyboardInterrupt
-        stop.set()
-        stream.write("\nstopping after this iteration (Ctrl-C again to abort without a result)\n")
-        stream.flush()
-
-    old = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
 
 
 # --------------------------------------------------------------------------------------
@@ -318,8 +219,6 @@ def run(args) -> int:
     # the evaluator is closed or, at the latest, when the process exits
     evaluator = evaluator_from_args(args, AscentProblem(propellant, mission))
     callbacks = []
-    from explorer.streaming import streamer_from_args
-
     # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
     recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
         particles=population if options is not None else None, iterations=iterations, algorithm=alg.name,
@@ -334,7 +233,7 @@ def run(args) -> int:
         callbacks = [bar] + list(callbacks)
     stop = threading.Event()
     try:
-        with _sigint_stops(stop):
+        with sigint_stops(stop):
             result = run_optimization(
                 propellant, iterations=iterations,
                 seed=None if args.resume else (args.seed if args.seed is not None else 0),
@@ -379,7 +278,7 @@ def run_sensitivity(args) -> int:
     backend = evaluator_from_args(args, AscentProblem(args.propellant, DEFAULT_MISSION))
     client = getattr(backend, "client", None)  # Dask: whole runs as tasks, no per-run progress bars
     try:
-        with _sigint_stops(stop):
+        with sigint_stops(stop):
             data = sensitivity(args.propellant, args.particles, args.seeds, args.iterations, options=options,
                                out_dir=out, callbacks_for=None if client is not None else callbacks_for,
                                stop=stop, client=client, evaluator=None if client is not None else backend)

@@ -10,7 +10,9 @@ from __future__ import annotations
 import sys
 import time
 
-from .sessions import default_sessions_dir, has_footer, list_sessions, resolve_recording
+from model.jsonio import dumps
+
+from ..recording.store import default_sessions_dir, has_footer, list_sessions, resolve_recording
 
 
 def add_parser(sub) -> None:
@@ -35,7 +37,7 @@ def add_parser(sub) -> None:
 
 
 def run_replay(args, wait: bool = True) -> int:
-    from .streaming import LiveViewer
+    from ..recording.viewer import LiveViewer
 
     path = resolve_recording(args.path, args.sessions_dir)  # ValueError: clear message, exit code 2
     if not has_footer(path):
@@ -65,10 +67,7 @@ def _fmt_lambda(v) -> str:
 def run_sessions(args) -> int:
     rows = list_sessions(args.sessions_dir)
     if args.json:
-        import json
-
-        print(json.dumps([{**r, "recording": str(r["recording"]) if r["recording"] else None} for r in rows],
-                         indent=1))
+        print(dumps([{**r, "recording": str(r["recording"]) if r["recording"] else None} for r in rows], indent=1))
         return 0
     folder = args.sessions_dir or default_sessions_dir()
     if not any(not r["example"] for r in rows):

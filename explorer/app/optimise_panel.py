@@ -1,13 +1,14 @@
 """The explorer's "Optimise" panel (issue 6): start / stop a PSOGA run from the browser,
 watch it in rerun's web viewer, see the best rocket in the explorer's scene.
 
-Wiring (explorer/app.py): ``install_optimise_panel(app)`` registers
+Wiring (explorer/app/server.py): ``install_optimise_panel(app)`` registers
 :func:`optimise_hook` with :meth:`ExplorerApp.add_optimise_hook`, so every tab gets its
 own panel inside its "Optimise" folder. The run goes to a background thread (the GUI
 and scene stay responsive); each improvement calls ``session_api.show_design`` (the
 sliders and scene follow the best design) and ``session_api.set_best_design``. The live
-stream is served by a :class:`explorer.streaming.LiveViewer` on 127.0.0.1 (the panel
-shows its link) and saved as a session in ``sessions/`` (:mod:`explorer.sessions`).
+stream is served by a :class:`explorer.recording.viewer.LiveViewer` on 127.0.0.1 (the
+panel shows its link) and saved as a session in the sessions folder
+(:mod:`explorer.recording.sessions`).
 """
 from __future__ import annotations
 
@@ -19,8 +20,9 @@ import time
 from model.propellants import PROPELLANTS
 from model.study import default_options
 
-from .sessions import best_design, list_sessions, run_session
-from .streaming import LiveViewer
+from ..recording.sessions import run_session
+from ..recording.store import best_design, list_sessions
+from ..recording.viewer import LiveViewer
 
 log = logging.getLogger("lunar_ascent.optimise_panel")
 
@@ -191,7 +193,7 @@ def add_optimise_panel(gui_or_client, session_api, **kw) -> OptimisePanel:
     """Build the panel in ``gui_or_client`` (a viser GUI API, or a client/session with a
     ``.gui``) inside the current GUI container. ``session_api`` needs
     ``show_design(design, label=...)`` and ``set_best_design(design, label=..., info=...)``
-    (thread-safe; :class:`explorer.app.ExplorerSession` has both)."""
+    (thread-safe; :class:`explorer.app.session.ExplorerSession` has both)."""
     gui = getattr(gui_or_client, "gui", gui_or_client)
     return OptimisePanel(gui, session_api, **kw)
 
@@ -204,5 +206,5 @@ def optimise_hook(session, **kw) -> OptimisePanel:
 
 
 def install_optimise_panel(app, **kw) -> None:
-    """Give every (current and future) tab of an :class:`explorer.app.ExplorerApp` a panel."""
+    """Give every (current and future) tab of an :class:`explorer.app.server.ExplorerApp` a panel."""
     app.add_optimise_hook(lambda s: optimise_hook(s, **kw))

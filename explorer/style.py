@@ -1,0 +1,72 @@
+"""Display conventions shared by the viser explorer and the rerun streaming: one name and
+one colour per flight phase, the cost colour maps.
+
+The phase codes are those of the trajectory's recorded history
+(``Evaluation.flight.history["phase"]``, model/trajectory.py: 0 vertical rise, 1 pitch-over,
+2 BLT guidance, 3 coast, 4 the second burn that inserts the vehicle into the orbit,
+called "insertion burn" everywhere; the paper's Fig. 12 "orbit insertion").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PHASES", "Phase", "colormap", "phase_color", "phase_name"]
+
+
+@dataclass(frozen=True)
+class Phase:
+    code: int
+    name: str
+    color: tuple[int, int, int]  #: RGB 0-255
+
+    @property
+    def css(self) -> str:
+        return f"rgb{self.color}"
+
+
+#: the flight phases in order of their history code
+PHASES: tuple[Phase, ...] = (
+    Phase(0, "vertical rise", (230, 60, 60)),
+    Phase(1, "pitch-over", (250, 160, 40)),
+    Phase(2, "BLT guidance", (80, 200, 90)),
+    Phase(3, "coast", (120, 160, 255)),
+    Phase(4, "insertion burn", (220, 90, 220)),
+)
+
+
+def _phase(code: int) -> Phase:
+    return PHASES[min(max(int(code), 0), len(PHASES) - 1)]
+
+
+def phase_name(code: int) -> str:
+    return _phase(code).name
+
+
+def phase_color(code: int) -> tuple[int, int, int]:
+    return _phase(code).color
+
+
+def phase_colors(codes) -> np.ndarray:
+    """(n, 3) uint8 colours of an array of phase codes (out-of-range codes clipped)."""
+    table = np.array([p.color for p in PHASES], dtype=np.uint8)
+    return table[np.clip(np.asarray(codes, int), 0, len(PHASES) - 1)]
+
+
+# 9-point samples of matplotlib's viridis and magma (RGB 0-255): interpolated here so that
+# streaming does not import matplotlib (0.5 s) in the optimiser's thread
+_CMAPS = {
+    "viridis": np.array([[68, 1, 84], [71, 45, 123], [59, 82, 139], [44, 114, 142], [33, 145, 140],
+                         [40, 174, 128], [94, 201, 98], [173, 220, 48], [253, 231, 37]], float),
+    "magma": np.array([[0, 0, 4], [29, 17, 71], [81, 18, 124], [131, 38, 129], [183, 55, 121],
+                       [231, 82, 99], [252, 137, 97], [254, 196, 136], [252, 253, 191]], float),
+}
+
+
+def colormap(u: np.ndarray, name: str) -> np.ndarray:
+    """RGB uint8 colours of u in [0, 1] (piecewise-linear viridis / magma)."""
+    lut = _CMAPS[name]
+    g = np.linspace(0.0, 1.0, len(lut))
+    u = np.clip(np.asarray(u, float), 0.0, 1.0)
+    return np.stack([np.interp(u, g, lut[:, c]) for c in range(3)], axis=-1).astype(np.uint8)
