@@ -1,5 +1,6 @@
 """Shared test set-up."""
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -8,6 +9,17 @@ os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 # User propellant tables and registrations go to a private cache, never the user's own
 # (~/.cache/lunar-ascent); child processes inherit it.
 os.environ["LUNAR_ASCENT_CACHE"] = tempfile.mkdtemp(prefix="lunar-ascent-test-cache-")
+# hypothesis keeps a cache (.hypothesis/) in the working folder: a temporary one instead,
+# so a test run leaves nothing in the checkout (tests/test_properties.py)
+_HYPOTHESIS_DIR = None
+if "HYPOTHESIS_STORAGE_DIRECTORY" not in os.environ:
+    _HYPOTHESIS_DIR = tempfile.mkdtemp(prefix="lunar-ascent-hypothesis-")
+    os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = _HYPOTHESIS_DIR
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _HYPOTHESIS_DIR is not None:
+        shutil.rmtree(_HYPOTHESIS_DIR, ignore_errors=True)
 
 
 def pytest_sessionstart(session):

@@ -19,7 +19,7 @@ import pytest
 from model.design import DESIGN_SPACE
 from model.evaluate import evaluate_design
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 CHROMIUM = os.environ.get("LUNAR_ASCENT_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",

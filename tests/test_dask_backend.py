@@ -22,6 +22,7 @@ from model.optim.types import EvalResult
 from model.study import RunTask, run_study_task
 
 distributed = pytest.importorskip("distributed")
+pytestmark = pytest.mark.slow  # a local cluster of worker processes
 
 PROPELLANT = "lox-wax"
 

@@ -51,6 +51,7 @@ def _flying_designs(prop, n, seed=5, spread=0.05):
     return X[ok[:n]]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("prop", PROPS)
 def test_fast_evaluator_matches_reference_integrator(prop):
     """Issue acceptance: final altitude within 5 m, speed within 0.5 m/s, flight-path

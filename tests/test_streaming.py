@@ -167,6 +167,7 @@ def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
         S.resume_session(rec2.name, sessions_dir=tmp_path)
 
 
+@pytest.mark.slow
 def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     script = textwrap.dedent(f"""
         import os, signal

@@ -89,6 +89,7 @@ def test_paper_design_matches_reference(paper_case):
     assert 1700.0 < res.dv_prop[0] < 1850.0 and 50e3 < res.h_f[0] < 300e3
 
 
+@pytest.mark.slow
 def test_random_designs_match_reference():
     rng = np.random.default_rng(20240607)
     lo, hi = DESIGN_SPACE.bounds("lox-wax")
