@@ -12,13 +12,13 @@ and of m_0 and lambda. Acceptance (issue 3): 5 m, 0.5 m/s, 0.01 deg, 1e-9.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
 import numpy as np
 
 from model.design import DESIGN_SPACE
+from model.jsonio import dumps
 from model.evaluate import evaluate
 from model.presets import get_preset
 from model.reference import reference_evaluate
@@ -72,7 +72,7 @@ def main():
     worst = sorted(rows, key=lambda r: -abs(r["h"]))[:5]
     out["worst"] = [{k: r[k] for k in ("propellant", "h", "v", "fpa_deg", "h_f", "v_f", "t_co", "x")} for r in worst]
     if a.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out, indent=2))
     else:
         print(f"{len(rows)} flying designs, reference wall time {wall:.0f} s")
         for k, unit in (("h", "m"), ("v", "m/s"), ("fpa_deg", "deg"), ("m0", "rel"), ("lam", "rel")):

@@ -17,7 +17,6 @@ Results print as a markdown table (docs/benchmarks.md "Dask backend").
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -129,8 +128,9 @@ def main(argv=None) -> dict:
           f"{out['dask_iteration_ms']:.0f} ms. Cluster start {out['cluster_start_s']:.1f} s, "
           f"warm-up {out['warm_up_s']:.1f} s.")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+        from model.jsonio import write_json_atomic
+
+        write_json_atomic(a.json, out)
     return out
 
 

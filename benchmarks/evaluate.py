@@ -10,13 +10,13 @@ by one. JSON keys: designs_per_s_10000, single_design_ms_median, speedup_vs_refe
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
 import numpy as np
 
 from model.design import DESIGN_SPACE
+from model.jsonio import dumps
 from model.evaluate import evaluate, evaluate_design
 from model.presets import get_preset
 
@@ -66,7 +66,7 @@ def main() -> None:
            "fast_one_by_one_ms": t_fast_one * 1e3, "speedup_vs_reference": t_ref / t_fast_one,
            "speedup_vs_reference_batched": t_ref / (1.0 / rate), "load_avg_1min": os.getloadavg()[0]}
     if a.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out, indent=2))
     else:
         for k, v in out.items():
             print(f"{k:<32}{v:>14.4g}")

@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -14,6 +13,7 @@ import time
 import numpy as np
 
 from model.design import DESIGN_SPACE
+from model.jsonio import dumps
 from model.motor import evaluate_motor
 
 
@@ -39,7 +39,7 @@ def main() -> None:
     meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
             "load_avg_1min": os.getloadavg()[0]}
     if a.json:
-        print(json.dumps({"meta": meta, "rows": rows}, indent=2))
+        print(dumps({"meta": meta, "rows": rows}, indent=2))
         return
     print(f"motor model, {meta}")
     print(f"{'propellant':<11}{'N':>7}{'median':>12}{'best':>12}{'designs/s':>12}")

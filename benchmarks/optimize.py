@@ -10,13 +10,12 @@ of optimiser wall time (``convergence`` in result.json).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from model.jsonio import write_json_atomic  # noqa: E402
+from model.jsonio import dumps, write_json_atomic  # noqa: E402
 from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, run_optimization  # noqa: E402
 
 PROPELLANTS = ("lox-wax", "h2o2-hdpe")
@@ -61,7 +60,7 @@ def main(argv=None) -> int:
         else:
             res[prop] = {"runs": runs, "successes": sum(r["success"] for r in runs),
                          "lambda": max(r["lambda"] for r in runs if r["feasible"]) if any(r["feasible"] for r in runs) else None}
-    print(json.dumps(res, indent=None if a.json else 1))
+    print(dumps(res, indent=None if a.json else 1))
     return 0
 
 

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import math
 import sys
 import time
@@ -37,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from model.evaluate import AscentProblem  # noqa: E402
 from model.optim.psoga import PSOGA  # noqa: E402
-from model.jsonio import write_json_atomic  # noqa: E402
+from model.jsonio import dumps, write_json_atomic  # noqa: E402
 from model.study import default_options  # noqa: E402
 
 #: Trackers by key: pygmo deep-copies a UDP, so UDP copies find their shared state here.
@@ -220,13 +219,13 @@ def main(argv=None) -> int:
             r = (run_psoga(a.propellant, a.particles, a.iterations, s) if name == "psoga"
                  else run_pygmo(name, a.propellant, a.particles, a.iterations, s))
             rows.append(r)
-            print(json.dumps(r), flush=True)
+            print(dumps(r), flush=True)
             if a.json:  # partial results survive an interruption
                 write_json_atomic(a.json, dict(propellant=a.propellant, particles=a.particles,
                                                iterations=a.iterations, seeds=seeds, rows=rows,
                                                summary=summarise(rows)))
     for s in summarise(rows):
-        print(json.dumps(s))
+        print(dumps(s))
     return 0
 
 

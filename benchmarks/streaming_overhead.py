@@ -12,7 +12,6 @@ callback itself (``log_wall_s``) and the size of the recording.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -25,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from explorer.recording.sessions import SessionRecorder  # noqa: E402
 from explorer.recording.viewer import LiveViewer  # noqa: E402
+from model.jsonio import dumps  # noqa: E402
 from model.study import default_options, run_optimization  # noqa: E402
 
 
@@ -83,9 +83,9 @@ def main(argv=None) -> int:
                improvements=best_s["improvements"], rrd_kib=round(best_s["rrd_bytes"] / 1024, 1),
                all_off_s=[round(p["wall_s"], 3) for p in plain], all_on_s=[round(s["wall_s"], 3) for s in streamed],
                machine=f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}")
-    print(json.dumps(res, indent=1))
+    print(dumps(res, indent=1))
     if a.json:
-        Path(a.json).write_text(json.dumps(res, indent=1) + "\n")
+        Path(a.json).write_text(dumps(res, indent=1) + "\n")
     return 0
 
 

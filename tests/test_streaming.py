@@ -24,7 +24,6 @@ from explorer.cli import sessions as cmd_sessions
 from explorer.cli.rerun_options import add_rerun_arguments, streamer_from_args
 from explorer.recording import sessions as S
 from explorer.recording import store
-from explorer.recording.blueprint import DEFAULT_CLOUD_AXES
 from explorer.recording.streamer import RerunStreamer
 from explorer.recording.viewer import LiveViewer, rerun_binary
 from model.design import Design

@@ -17,7 +17,6 @@ callable from any thread).
 """
 from __future__ import annotations
 
-import json
 import logging
 import math
 import threading
@@ -26,6 +25,7 @@ from typing import Callable
 
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import Reason
+from model.jsonio import dumps
 from model.presets import get_preset, preset_names
 from model.propellants import PROPELLANTS
 
@@ -436,7 +436,7 @@ class ExplorerSession:
         d = self.design
         stem = f"design_{d.propellant}"
         if kind == "json":
-            return stem + ".json", (json.dumps(d.to_dict(), indent=2) + "\n").encode()
+            return stem + ".json", (dumps(d.to_dict()) + "\n").encode()
         if kind not in ("glb", "stl"):
             raise ValueError(f"kind = {kind!r}; allowed: json, glb, stl")
         vd = self.view if self.view is not None and self.view.design == d else compute_view(d, self.mission, meshes=False)
