@@ -141,18 +141,10 @@ class CMAES(SteppingOptimizer):
         self.es = None
         self.popsize = int(o.popsize)
         self.restarts_done = 0
-        self.initialized = False
-        self.iteration = -1
-        self.evaluations = 0
-        self.nonfinite = 0
-        self.wall_s = 0.0
-        self.history: list[dict] = []
         self.best_x = np.full(self.d, 0.5)
         self.best_cost = math.inf
-        self.best_info: dict = {}
         self.pop_x = np.zeros((0, self.d))
         self.pop_cost = np.zeros(0)
-        self._last_state: IterationState | None = None
 
     # ---------------------------------------------------------------- helpers
     def _new_strategy(self, mean: np.ndarray):

@@ -257,17 +257,9 @@ class PSOGA(SteppingOptimizer):
         self._levels = float(2 ** o.bits_per_variable - 1)
 
         self.rng = np.random.Generator(np.random.PCG64(self.seed))
-        self.initialized = False
-        self.iteration = -1  # becomes 0 after the initial evaluation
-        self.evaluations = 0
-        self.nonfinite = 0
-        self.wall_s = 0.0
-        self.history: list[dict] = []
         self.pso_stall = 0
         self.ga_stall = 0
         self.challenge_age = 0  # 0: no challenge running
-        self.best_info: dict = {}
-        self._last_state: IterationState | None = None
 
     # ---------------------------------------------------------------- index sets
     def _build_index_sets(self):

@@ -95,6 +95,15 @@ class SteppingOptimizer:
         nan_cost = self.options.nan_cost
         self.nan_cost = float(nan_cost) if nan_cost is not None else \
             float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+        # counters of every algorithm; iteration becomes 0 after the initial evaluation
+        self.initialized = False
+        self.iteration = -1
+        self.evaluations = 0
+        self.nonfinite = 0
+        self.wall_s = 0.0
+        self.history: list[dict] = []
+        self.best_info: dict = {}
+        self._last_state = None
 
     # ---------------------------------------------------------------- scaling
     def to_physical(self, u: np.ndarray) -> np.ndarray:
