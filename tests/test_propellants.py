@@ -188,7 +188,8 @@ def test_propellants_command_json_and_png(tmp_path, capsys):
     assert set(out) == set(NAMES)
     for name in NAMES:
         ref = get_propellant(name).paper_isp_peak_s  # NaN for a pair the paper does not treat
-        assert out[name]["paper_isp_peak_s"] == ref or (np.isnan(ref) and np.isnan(out[name]["paper_isp_peak_s"]))
+        # JSON has no NaN: non-finite numbers are written as null (docs/cli.md)
+        assert out[name]["paper_isp_peak_s"] == (None if np.isnan(ref) else ref)
         assert out[name]["isp_peak_s"] == pytest.approx(peak_isp(name)[0], rel=1e-12)
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
