@@ -91,7 +91,7 @@ TABLE6 = Table(6, "mass budget and dimensions", (
     Row("D_tot", "D_tot", "total diameter", "m", "m"),
     Row("k_s", "k_s", "structural coefficient", "-", "-"),
 ))
-TABLE7 = Table(7, "operating conditions (averages over both burns), initial and final mass", (
+TABLE7 = Table(7, "operating conditions averaged over both burns; initial and final mass", (
     Row("F_max", "F_max", "maximum thrust", "N", "kN", 1e-3, "F_max_kN"),
     Row("OF_avg", "O/F", "mixture ratio", "-", "-"),
     Row("p_c_avg", "p_c", "chamber pressure", "Pa", "bar", 1e-5, "p_c_avg_bar"),
