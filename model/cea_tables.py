@@ -186,8 +186,9 @@ def _select(r: dict, cstar_mode: str, gamma_mode: str) -> tuple[float, float]:
     return cstar, gamma
 
 
-def compute_rows(spec: dict, rows=None) -> dict:
+def compute_rows(spec: dict, rows=None, progress=None) -> dict:
     """CEA over the grid of a propellant file (or only the pressure rows ``rows``).
+    ``progress(states_done, states_total)`` is called after every pressure row.
 
     Returns the table arrays (``p_c_Pa``, ``of``, ``cstar_m_s``, ``gamma``,
     ``alt_cstar_frozen_m_s``, ``alt_gamma_s_eq``) and ``failed``, the (p_c, O/F)
@@ -200,7 +201,7 @@ def compute_rows(spec: dict, rows=None) -> dict:
     cstar_mode, gamma_mode = spec["cea"]["cstar"], spec["cea"]["gamma"]
     prob = _Problem(spec["cea"])
     with _quiet_cea(prob.cea):
-        return _rows(prob, p, of, idx, rows is None, cstar_mode, gamma_mode)
+        return _rows(prob, p, of, idx, rows is None, cstar_mode, gamma_mode, progress)
 
 
 @contextlib.contextmanager
@@ -216,7 +217,7 @@ def _quiet_cea(cea):
         cea.set_log_level(cea.LOG_WARNING)
 
 
-def _rows(prob, p, of, idx, full, cstar_mode, gamma_mode) -> dict:
+def _rows(prob, p, of, idx, full, cstar_mode, gamma_mode, progress=None) -> dict:
     shape = (len(idx), of.size)
     cstar, gamma = np.empty(shape), np.empty(shape)
     cstar_frz, gamma_s = np.empty(shape), np.empty(shape)
@@ -233,14 +234,18 @@ def _rows(prob, p, of, idx, full, cstar_mode, gamma_mode) -> dict:
             cstar[k, j], gamma[k, j] = _select(r, cstar_mode, gamma_mode)
             cstar_frz[k, j] = r["cstar_frz"] if r["ok_frz"] else np.nan
             gamma_s[k, j] = r["gamma_s_eq"]
+        if progress is not None:
+            progress((k + 1) * of.size, len(idx) * of.size)
     return {"p_c_Pa": p if full else p[list(idx)], "of": of, "cstar_m_s": cstar, "gamma": gamma,
             "alt_cstar_frozen_m_s": cstar_frz, "alt_gamma_s_eq": gamma_s, "failed": failed,
             "problem": prob}
 
 
-def generate_table(spec: dict, path, quiet: bool = False, source_path: str | None = None) -> Path:
+def generate_table(spec: dict, path, quiet: bool = False, source_path: str | None = None,
+                   progress=None) -> Path:
     """Run CEA over the grid of the propellant file ``spec`` (a normalised dict of
     :mod:`model.propellant_file`) and write the table to ``path`` (atomically).
+    ``progress(states_done, states_total)`` is called after every pressure row.
 
     Raises :class:`model.propellant_file.PropellantFileError` naming the grid when
     CEA does not converge somewhere (docs/propellants.md gives the fuel-rich limit),
@@ -250,7 +255,7 @@ def generate_table(spec: dict, path, quiet: bool = False, source_path: str | Non
 
     check_reactants(spec, source_path)
     t0 = time.perf_counter()
-    res = compute_rows(spec)
+    res = compute_rows(spec, progress=progress)
     if res["failed"]:
         f = res["failed"]
         head = ", ".join(f"(p_c={a / 1e5:.3g} bar, O/F={b:.3g})" for a, b in f[:8])

@@ -2,7 +2,7 @@
 table's coverage of the design space, and keep a copy so its name works in every
 later process (docs/propellants.md, "Your own pair").
 
-:func:`register_propellant` is what ``lunar-ascent propellants add FILE`` will call;
+:func:`register_propellant` is what ``lunar-ascent propellants add FILE`` calls;
 :func:`survey_coverage` is the check of docs/propellants.md ("Grid and why"): random
 Table 3 designs through the motor model, recording the chamber states both burns
 reach, so a grid that leaves designs outside the table is reported with the range it
@@ -120,7 +120,7 @@ class Registration:
 
 
 def register_propellant(path, replace: bool = False, coverage: bool = True,
-                        n_designs: int = COVERAGE_DESIGNS, seed: int = 0) -> Registration:
+                        n_designs: int = COVERAGE_DESIGNS, seed: int = 0, progress=None) -> Registration:
     """Register the propellant file at ``path`` under its ``name``.
 
     Checks the file (errors name the key), makes its CEA table in the user cache with
@@ -132,6 +132,7 @@ def register_propellant(path, replace: bool = False, coverage: bool = True,
     A name taken by a shipped pair, or by a registered pair with different content, is
     refused unless ``replace`` (registered pairs only; the replaced copy is kept as a
     ``.bak`` file beside the new one). Registering an identical file again is a no-op.
+    ``progress(states_done, states_total)`` follows the CEA run, if one is needed.
     """
     path = Path(path).expanduser()
     prop = props.load_propellant_file(path)
@@ -145,9 +146,10 @@ def register_propellant(path, replace: bool = False, coverage: bool = True,
     old = props._registered(prop.name)
     if old is not None and not props._same_pair(old, prop) and not replace:
         raise ValueError(f"propellant file {path} names its pair {prop.name!r}, which is already registered "
-                         f"({dest}) with different content; rename the pair or pass replace=True")
+                         f"({dest}) with different content; rename the pair, or replace the registered "
+                         "copy (replace=True; `lunar-ascent propellants add FILE --replace`)")
     # The table first: a file CEA cannot run is never registered.
-    table = props.ensure_table(prop)
+    table = props.ensure_table(prop, progress=progress)
     backup = None
     text = path.read_bytes()
     if old is not None and dest.read_bytes() != text:

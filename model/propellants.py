@@ -91,6 +91,14 @@ class Propellant:
         """The table grid of the file ([grid] section)."""
         return dict(self.spec.get("grid", {}))
 
+    def __reduce__(self):
+        # A pair travels by content (to a Dask worker, in a task): the receiving process
+        # makes it resolvable by its name there, so the worker needs neither the file nor
+        # the registration. A shipped pair travels by name (the worker has it too).
+        if self.shipped:
+            return _unpickle_shipped, (self.name, self.cea_key)
+        return _unpickle_user_pair, (self.spec, self.source_path)
+
 
 def from_spec(spec: dict, source_path: str = "", shipped: bool = False) -> Propellant:
     """The :class:`Propellant` of a normalised propellant-file dict."""
@@ -229,7 +237,8 @@ def _adopt(prop: Propellant) -> Propellant:
                 f"propellant file {prop.source_path} names its pair {prop.name!r}, which is already "
                 f"{'a shipped' if known.shipped else 'a registered'} pair ({known.source_path}) with different "
                 "content; give the file its own name = \"...\""
-                + ("" if known.shipped else " or register it again with replace=True"))
+                + ("" if known.shipped else " or register it again with replace=True "
+                   "(`lunar-ascent propellants add FILE --replace`)"))
         old = _session.get(prop.name)
         if old is not None and not _same_pair(old, prop) and \
                 Path(old.source_path).resolve() != Path(prop.source_path).resolve():
@@ -282,6 +291,73 @@ def forget(name: str) -> None:
 
 #: Historical name of :func:`resolve_propellant` (every model module calls this one).
 get_propellant = resolve_propellant
+
+
+def _unpickle_shipped(name: str, cea_key: str) -> Propellant:
+    prop = _shipped().get(name)
+    if prop is None or prop.cea_key != cea_key:
+        raise ValueError(f"propellant = {name!r}: this process's shipped pair "
+                         f"{'is missing' if prop is None else 'has other CEA inputs'} than the sender's "
+                         f"(cea_key {cea_key[:12]}); install the same lunar-ascent version")
+    return prop
+
+
+def _unpickle_user_pair(spec: dict, source_path: str) -> Propellant:
+    return _adopt(from_spec(spec, source_path=source_path))
+
+
+def origin(propellant) -> str:
+    """Where pair ``propellant`` comes from: ``"shipped"`` (assets/), ``"registered"``
+    (a copy in :func:`registry_dir`) or ``"file"`` (read from a path in this process)."""
+    prop = resolve_propellant(propellant)
+    if prop.shipped:
+        return "shipped"
+    reg = _registered(prop.name)
+    return "registered" if reg is not None and _same_pair(reg, prop) else "file"
+
+
+def propellant_record(propellant) -> dict:
+    """Which pair a run used, recorded in result.json and session files
+    (``settings.propellant_source``) so the run can be reopened: ``name``, ``label``,
+    ``origin`` (:func:`origin`), ``path`` (absolute path of the file for a registered
+    or file pair; None for a shipped pair, whose file belongs to the installation) and
+    ``cea_key`` (the hash of the fields that decide its CEA table)."""
+    prop = resolve_propellant(propellant)
+    where = origin(prop)
+    path = None
+    if where == "registered":
+        path = str((registry_dir() / f"{prop.name}.toml").resolve())
+    elif where == "file":
+        path = str(Path(prop.source_path).expanduser().resolve())
+    return {"name": prop.name, "label": prop.label, "origin": where, "path": path, "cea_key": prop.cea_key}
+
+
+def reopen_propellant(record: dict) -> str:
+    """The name under which the pair of a saved run (its :func:`propellant_record`)
+    resolves in this process: its name if known with the same CEA inputs, else its
+    recorded file (read and adopted). ValueError saying what is missing otherwise; a
+    warning if the pair found has other CEA inputs than the run's."""
+    import warnings
+
+    name, path, key = record.get("name"), record.get("path"), record.get("cea_key")
+    prop = None
+    try:
+        prop = resolve_propellant(name)
+    except ValueError:
+        if path and Path(path).is_file():
+            prop = resolve_propellant(path)
+            if prop.name != name:
+                raise ValueError(f"propellant file {path} now names its pair {prop.name!r}; the run used "
+                                 f"{name!r}") from None
+    if prop is None:
+        raise ValueError(f"propellant = {name!r} of the saved run is not known here"
+                         + (f" and its file {path} no longer exists" if path else "")
+                         + f"; allowed: {', '.join(list_propellants())}; register the pair's file "
+                           "(`lunar-ascent propellants add FILE`) or give --propellant FILE")
+    if key and prop.cea_key != key:
+        warnings.warn(f"propellant {name!r}: its file has changed since the run (CEA key {prop.cea_key[:12]} "
+                      f"now, {key[:12]} then); the run's numbers came from the older file", stacklevel=2)
+    return prop.name
 
 
 def list_propellants() -> list[str]:
@@ -451,10 +527,11 @@ def _table_at(path: str, mtime_ns: int) -> CEATable:
     return CEATable(path)
 
 
-def ensure_table(propellant, quiet: bool = True) -> Path:
+def ensure_table(propellant, quiet: bool = True, progress=None) -> Path:
     """The path of the CEA table of ``propellant``, generating it with NASA ``cea`` into
-    the user cache if it is a user pair without one (first use). A shipped pair's table
-    must exist (FileNotFoundError says how to regenerate it)."""
+    the user cache if it is a user pair without one (first use; ``progress(states_done,
+    states_total)`` is called after every pressure row). A shipped pair's table must
+    exist (FileNotFoundError says how to regenerate it)."""
     prop = resolve_propellant(propellant)
     path = table_path(prop)
     if path.exists():
@@ -462,7 +539,7 @@ def ensure_table(propellant, quiet: bool = True) -> Path:
     if prop.shipped:
         raise FileNotFoundError(
             f"CEA table {path} is missing; regenerate it with `python -m model.cea_tables --propellant {prop.name}`")
-    return generate_table(prop.spec, path, quiet=quiet, source_path=prop.source_path or None)
+    return generate_table(prop.spec, path, quiet=quiet, source_path=prop.source_path or None, progress=progress)
 
 
 def load_table(propellant) -> CEATable:
