@@ -18,7 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .propellants import PROPELLANTS, get_propellant
+from .propellants import PROPELLANTS, get_propellant, reopen_propellant
 
 
 @dataclass(frozen=True)
@@ -194,7 +194,13 @@ class Design:
         except json.JSONDecodeError as e:
             raise ValueError(f"design file {str(path)!r} is not valid JSON: {e}") from None
         if isinstance(data, dict) and "design" in data and isinstance(data["design"], dict):
-            data = data["design"]  # accept a report or result.json directly
+            # a report, result.json or session file: its recorded pair (name, file, CEA key)
+            # reopens a user pair that is not registered here
+            settings = data.get("settings")
+            record = settings.get("propellant_source") if isinstance(settings, dict) else None
+            data = data["design"]
+            if propellant is None and isinstance(record, dict) and record.get("name") == data.get("propellant"):
+                reopen_propellant(record)
         if not isinstance(data, dict):
             raise ValueError(f"design file {str(path)!r} must hold a JSON object")
         return cls.from_dict(data, propellant)

@@ -15,6 +15,7 @@ from .cost import cost as cost_fn
 from .design import DESIGN_SPACE, Design
 from .mission import DEFAULT_MISSION, Mission
 from .motor import MOTOR_REASON_TEXT, MotorReason, MotorResult, evaluate_motor
+from .propellants import get_propellant
 from .ballistics import BallisticsSettings
 from .trajectory import BurnProfile, FlightReason, TrajectoryResult, TrajectorySteps, fly
 
@@ -183,7 +184,10 @@ class AscentProblem:
     ``evaluate``); also the problem of pygmo in benchmarks/pygmo_compare.py."""
 
     def __init__(self, propellant: str, mission: Mission = DEFAULT_MISSION):
-        self.propellant = propellant
+        # The pair itself travels with the problem (a user pair by content, see
+        # Propellant.__reduce__), so a Dask worker resolves a pair given by path.
+        self.pair = get_propellant(propellant)
+        self.propellant = self.pair.name
         self.mission = mission
         self.lower, self.upper = DESIGN_SPACE.bounds(propellant)
         self.names = DESIGN_SPACE.names

@@ -19,6 +19,7 @@ from .atomic import atomic_write
 from .jsonio import write_json_atomic
 from .mission import DEFAULT_MISSION, Mission
 from .optim.registry import algorithm_of, get_algorithm
+from .propellants import propellant_record
 from .study import RunTask, check_propellant, run_optimization, run_study_task
 
 __all__ = ["SENSITIVITY_FORMAT", "plot_sensitivity", "sensitivity", "write_sensitivity_csv"]
@@ -45,7 +46,7 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
     ``sensitivity.json``, ``sensitivity.csv`` and ``sensitivity.png`` there (and each run's
     result as ``run_N<N>_s<seed>.json``). Returns the sensitivity.json object.
     """
-    check_propellant(propellant)
+    propellant = check_propellant(propellant)
     if not particles:
         raise ValueError("particles is empty; give at least one particle count")
     if not seeds:
@@ -91,7 +92,8 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
         if r["status"] == "stopped":
             status = "stopped"
             break
-    data = dict(format=SENSITIVITY_FORMAT, propellant=propellant, algorithm=alg.name,
+    data = dict(format=SENSITIVITY_FORMAT, propellant=propellant, propellant_source=propellant_record(propellant),
+                algorithm=alg.name,
                 particles=[int(n) for n in particles], seeds=[int(s) for s in seeds], iterations=int(iterations),
                 options=base, mission=mission.to_dict(), status=status, runs=runs)
     if out is not None:

@@ -27,7 +27,7 @@ from .optim.registry import (ALGORITHMS as _REGISTRY, DEFAULT_ALGORITHM, algorit
                              get_algorithm)
 from .optim.stepper import check_count, check_resumed
 from .optim.types import IterationState
-from .propellants import PROPELLANTS
+from .propellants import PROPELLANTS, Propellant, propellant_record, resolve_propellant
 
 __all__ = [
     "ALGORITHMS",
@@ -79,9 +79,13 @@ def default_iterations(algorithm: str, population: int) -> int:
     return budget_iterations(population, DEFAULT_BUDGET)
 
 
-def check_propellant(propellant: str) -> None:
+def check_propellant(propellant: str) -> str:
+    """The name of pair ``propellant`` (a registered name, a file path or a Propellant);
+    ValueError naming the allowed ones if it is unknown."""
     if propellant not in PROPELLANTS:
-        raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
+        raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)} "
+                         "or the path of a propellant .toml file")
+    return resolve_propellant(propellant).name
 
 
 def _finite(v):
@@ -175,7 +179,9 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
 
     Parameters
     ----------
-    propellant : "lox-wax" | "h2o2-hdpe".
+    propellant : a registered name ("lox-wax", ...), a propellant file path or a
+        :class:`model.propellants.Propellant`; the result names the pair and records
+        where it came from (``settings.propellant_source``, :func:`propellant_record`).
     particles : population per iteration (PSOGA: N, CMA-ES: popsize); default the options'
         if options are given, else :func:`default_options`. With ``options`` it must agree.
     iterations : TOTAL update iterations after the initial evaluation (iteration 0); a
@@ -206,7 +212,7 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     ``feasible``, ``iterations``, ``wall_s`` (optimiser wall time, cumulative over resumes),
     ``evaluations``, ``nonfinite``, ``status`` ("finished" | "stopped").
     """
-    check_propellant(propellant)
+    propellant = check_propellant(propellant)
     iterations = check_count("iterations", iterations, 0)
     checkpoint_every = check_count("checkpoint_every", checkpoint_every, 1)
     if algorithm is not None:
@@ -232,7 +238,8 @@ def run_optimization(propellant: str, particles: int | None = None, iterations: 
     history = [{k: _finite(v) for k, v in h.items()} for h in res.history]
     settings = dict(propellant=propellant, particles=alg.population(opt.options), iterations=iterations,
                     algorithm=alg.name, seed=opt.seed, options=opt.options.to_dict(), mission=mission.to_dict(),
-                    resumed_from=str(resume) if resume is not None else None)
+                    resumed_from=str(resume) if resume is not None else None,
+                    propellant_source=propellant_record(propellant))
     if extra_settings:
         settings.update(extra_settings)
     return dict(
@@ -262,7 +269,9 @@ class RunTask:
 
     ``options`` are extra fields of the algorithm's options (the population field is set
     from ``particles``). Everything is plain data (the mission a frozen dataclass), so a
-    task pickles small.
+    task pickles small. ``pair`` is filled in from ``propellant`` (which becomes the
+    pair's name): it carries a user pair's content to the worker, which can then resolve
+    the name without the file or its registration.
     """
 
     propellant: str
@@ -272,8 +281,12 @@ class RunTask:
     options: Mapping[str, Any] = field(default_factory=dict)
     algorithm: str = DEFAULT_ALGORITHM
     mission: Mission = DEFAULT_MISSION
+    pair: Propellant | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
+        if self.pair is None:
+            object.__setattr__(self, "pair", resolve_propellant(check_propellant(self.propellant)))
+        object.__setattr__(self, "propellant", self.pair.name)
         for name in ("particles", "iterations"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
