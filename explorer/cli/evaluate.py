@@ -7,13 +7,15 @@ from model.jsonio import dumps
 from model.presets import get_preset, preset_names
 
 from ..report_spec import TABLES, paper_values, text_table
+from .propellant_arg import add_propellant_argument
 
 def add_parser(sub):
     p = sub.add_parser("evaluate", help="evaluate one design: motor, trajectory, payload ratio and cost")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--preset", help=f"named design: {', '.join(preset_names())}")
     g.add_argument("--design", metavar="FILE", help="design JSON (a report or result.json also works)")
-    p.add_argument("--propellant", default=None, help="propellant, if the design file does not name it")
+    add_propellant_argument(p, default=None, help="propellant, if the design file does not name it: a registered "
+                                                  "name ({names}) or the path of a propellant .toml file")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (SI units; non-finite numbers as null; docs/cli.md)")
     p.set_defaults(run=run)

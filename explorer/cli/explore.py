@@ -3,13 +3,14 @@ from __future__ import annotations
 
 from model.design import Design
 from model.presets import get_preset, preset_names
-from model.propellants import PROPELLANTS
+
+from .propellant_arg import add_propellant_argument
 
 
 def add_parser(sub):
     p = sub.add_parser("explore", help="interactive design explorer in the browser (viser)")
-    p.add_argument("--propellant", choices=list(PROPELLANTS), default=None,
-                   help="propellant of the opening design (default: lox-wax, or the design's)")
+    add_propellant_argument(p, default=None, help="propellant of the opening design (default: lox-wax, or the "
+                                                  "design's): a registered name ({names}) or a propellant .toml file")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--design", metavar="FILE", help="open on this design JSON (the format `evaluate --design` reads)")
     g.add_argument("--preset", metavar="NAME",

@@ -8,10 +8,11 @@ from model.presets import get_preset
 from model.propellants import PROPELLANTS
 
 from ..report_spec import TABLE6, TABLE7, paper_values, text_table
+from .propellant_arg import add_propellant_argument
 
 def add_parser(sub):
     p = sub.add_parser("motor", help="motor mass budget, dimensions and operating conditions (Tables 6-7)")
-    p.add_argument("--propellant", required=True, choices=list(PROPELLANTS))
+    add_propellant_argument(p, required=True)
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--preset", choices=["paper"], help="the paper's Table 4 x_HRM (with its t_1)")
     g.add_argument("--design", metavar="FILE", help="design JSON (the format `evaluate --design` reads)")

@@ -19,12 +19,12 @@ from model.evaluate import AscentProblem
 from model.jsonio import write_json_atomic
 from model.mission import DEFAULT_MISSION
 from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_of, checkpoint_algorithm, get_algorithm
-from model.propellants import PROPELLANTS
 from model.sensitivity import sensitivity
 from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, default_iterations, default_options, run_optimization
 
 from .backend import add_backend_arguments, evaluator_from_args
 from .progress import Progress, sigint_stops
+from .propellant_arg import add_propellant_argument
 from .rerun_options import add_rerun_arguments, streamer_from_args
 
 
@@ -79,7 +79,7 @@ def _option_pair(s: str) -> tuple[str, object]:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--propellant", required=True, choices=list(PROPELLANTS))
+    add_propellant_argument(p, required=True)
     p.add_argument("--set", dest="set_options", metavar="KEY=VALUE", type=_option_pair, action="append",
                    default=[], help="override an option of the algorithm, e.g. --set inertia=0.7 (repeatable; "
                                     "values are JSON: numbers, true/false, null, or bare strings)")

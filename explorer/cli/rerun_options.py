@@ -38,13 +38,16 @@ def streamer_from_args(args, propellant: str, seed: int, settings: dict | None =
         return None
     from explorer.recording.sessions import SessionRecorder
     from explorer.recording.viewer import LiveViewer
+    from model.propellants import propellant_record
 
+    # which pair (name, origin, file path, CEA key), so the session can be reopened
+    settings = {**(settings or {}), "propellant_source": propellant_record(propellant)}
     live = None
     if args.rerun or args.spawn:
         live = LiveViewer("web" if args.rerun else "native", grpc_port=args.rerun_port,
                           web_port=getattr(args, "web_port", None))
     try:
-        recorder = SessionRecorder(propellant, seed, settings or {}, sessions_dir=args.sessions_dir, live=live,
+        recorder = SessionRecorder(propellant, seed, settings, sessions_dir=args.sessions_dir, live=live,
                                    own_live=True)
     except BaseException:
         if live is not None:

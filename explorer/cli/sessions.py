@@ -13,6 +13,7 @@ import time
 from model.jsonio import dumps
 
 from ..recording.store import default_sessions_dir, has_footer, list_sessions, resolve_recording
+from .propellant_arg import add_propellant_argument
 
 
 def add_parser(sub) -> None:
@@ -33,6 +34,8 @@ def add_parser(sub) -> None:
                                    "with the package: name, status, best lambda, date.")
     s.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
     s.add_argument("--json", action="store_true", help="print the list as JSON")
+    add_propellant_argument(s, default=None, help="only the sessions of this pair: a registered name ({names}) "
+                                                  "or a propellant .toml file (its pair's name)")
     s.set_defaults(run=run_sessions)
 
 
@@ -66,12 +69,15 @@ def _fmt_lambda(v) -> str:
 
 def run_sessions(args) -> int:
     rows = list_sessions(args.sessions_dir)
+    prop = getattr(args, "propellant", None)
+    if prop is not None:
+        rows = [r for r in rows if r["propellant"] == prop]
     if args.json:
         print(dumps([{**r, "recording": str(r["recording"]) if r["recording"] else None} for r in rows], indent=1))
         return 0
     folder = args.sessions_dir or default_sessions_dir()
     if not any(not r["example"] for r in rows):
-        print(f"no sessions in {folder}")
+        print(f"no sessions in {folder}" + (f" for propellant {prop}" if prop else ""))
     if not rows:
         return 0
     w = max(len(r["name"]) for r in rows)
