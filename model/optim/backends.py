@@ -230,7 +230,7 @@ class DaskEvaluator:
     problem : problem object
         Any picklable object with ``lower``, ``upper`` and ``evaluate(x)`` (e.g.
         :class:`model.evaluate.AscentProblem`). It travels with every task (an
-        AscentProblem pickles to ~1.2 kB), so a restarted worker needs no state.
+        AscentProblem pickles to ~1.35 kB; a user pair travels by content), so a restarted worker needs no state.
     client : distributed.Client, optional
         Use this client (it is not closed by :meth:`close`).
     address : str, optional
