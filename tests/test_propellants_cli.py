@@ -259,6 +259,8 @@ def test_replace_and_remove(cache, tmp_path, capsys):
     f = peroxide85(tmp_path, name="h2o2-85-rr")
     assert main(["propellants", "add", str(f), *SURVEY]) == 0
     capsys.readouterr()
+    assert main(["propellants", "add", str(f), *SURVEY]) == 0
+    assert "(already registered, unchanged)" in capsys.readouterr().out
     f.write_text(f.read_text().replace("n_of = 24", "n_of = 20"))
     err = _exit2(capsys, ["propellants", "add", str(f), *SURVEY])
     assert "already registered" in err and "--replace" in err
@@ -305,7 +307,7 @@ def test_listing_makes_no_table(cache, tmp_path, capsys):
 
 # -- the shared option --------------------------------------------------------------
 
-def test_shared_option_serves_explore_sessions_and_repeated_use(cache, tmp_path, capsys):
+def test_shared_option_serves_explore_sessions_and_repeated_use(cache, tmp_path, capsys, design_file):
     import argparse
 
     from explorer.cli import build_parser
@@ -315,7 +317,11 @@ def test_shared_option_serves_explore_sessions_and_repeated_use(cache, tmp_path,
     f = peroxide85(tmp_path, name="h2o2-85-opt")
     args = build_parser().parse_args(["explore", "--propellant", str(f), "--port", "0"])
     assert args.propellant == "h2o2-85-opt"
-    assert opening_design(args) == (None, "", "h2o2-85-opt")
+    with pytest.raises(ValueError, match="no preset design for this pair.*--design FILE"):
+        opening_design(args)  # the copy has no paper_pair and no shipped optimum
+    args = build_parser().parse_args(["explore", "--propellant", str(f), "--design", str(design_file)])
+    design, _, prop = opening_design(args)
+    assert prop == design.propellant == "h2o2-85-opt"
 
     # e.g. a command comparing several pairs
     p = argparse.ArgumentParser()

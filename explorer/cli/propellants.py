@@ -36,7 +36,7 @@ def add_parser(subparsers):
         description="Register the propellant file FILE under its `name`: check every key (errors name the key, "
         "its value and what is allowed), make its CEA table with NASA cea in the user cache "
         "($LUNAR_ASCENT_CACHE; reused if one with the same CEA inputs exists), run the grid-coverage survey "
-        "(random designs through the motor model; a warning if more than 1 %% of the motor-feasible ones leave "
+        "(random designs through the motor model; a warning if more than 1 % of the motor-feasible ones leave "
         "the table) and keep a copy, so the name works in every later command.")
     a.add_argument("file", metavar="FILE", help="a propellant .toml file (docs/propellants.md, 'Propellant files')")
     a.add_argument("--replace", action="store_true",
@@ -198,7 +198,7 @@ def _coverage_lines(cov) -> list[str]:
 def run_add(args) -> int:
     from model.performance import peak_isp
     from model.propellant_registry import COVERAGE_DESIGNS, register_propellant
-    from model.propellants import load_propellant_file
+    from model.propellants import load_propellant_file, registry_dir
 
     from .propellant_arg import CEAProgress
 
@@ -207,6 +207,8 @@ def run_add(args) -> int:
         raise ValueError(f"FILE = {args.file!r}: no such propellant file")
     prop = load_propellant_file(path)  # PropellantFileError (a ValueError) names the key: exit code 2
     print(f"{path}: pair {prop.name!r} ({prop.label}): file checked", file=sys.stderr)
+    copy = registry_dir() / f"{prop.name}.toml"
+    unchanged = copy.is_file() and copy.read_bytes() == path.read_bytes()
     bar = CEAProgress(prop.name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -236,6 +238,7 @@ def run_add(args) -> int:
         print(line)
     print(f"peak vacuum Isp (5 bar, eps 30): {isp:.1f} s at O/F {of:.2f}")
     print(f"registered {reg.propellant.name}: {reg.registered_path}"
+          + (" (already registered, unchanged)" if unchanged else "")
           + (f" (the copy it replaced: {reg.replaced})" if reg.replaced else ""))
     print(f"use it as --propellant {reg.propellant.name} in every command")
     return 0
