@@ -4,6 +4,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import pytest
+
 # rerun's analytics would try the network; there is none here
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 # User propellant tables and registrations go to a private cache, never the user's own
@@ -28,3 +30,18 @@ def pytest_sessionstart(session):
     chromium = os.environ.get("LUNAR_ASCENT_CHROMIUM", "/usr/bin/chromium")
     if os.environ.get("CI") == "true" and not Path(chromium).exists():
         raise RuntimeError(f"CI=true but no Chromium at {chromium}: .ci/run must install Debian's chromium")
+
+
+@pytest.fixture()
+def user_cache(tmp_path, monkeypatch):
+    """A private user cache (propellant tables and registrations) for one test; forget the
+    pairs earlier tests resolved from paths."""
+    from model import propellants as props
+
+    d = tmp_path / "cache"
+    monkeypatch.setenv(props.CACHE_ENV, str(d))
+    saved = dict(props._session)
+    props._session.clear()
+    yield d
+    props._session.clear()
+    props._session.update(saved)

@@ -21,15 +21,9 @@ H2O2_FILE = pf.shipped_dir() / "h2o2-hdpe.toml"
 
 
 @pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    """A private user cache; forget what earlier tests resolved from paths."""
-    d = tmp_path / "cache"
-    monkeypatch.setenv(props.CACHE_ENV, str(d))
-    saved = dict(props._session)
-    props._session.clear()
-    yield d
-    props._session.clear()
-    props._session.update(saved)
+def cache(user_cache):
+    """A private user cache (tests/conftest.py)."""
+    return user_cache
 
 
 def _edit(text: str, **repl) -> str:

@@ -29,18 +29,6 @@ H2O2_FILE = pf.shipped_dir() / "h2o2-hdpe.toml"
 SURVEY = ["--survey-designs", "1500"]
 
 
-@pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    """A private user cache; forget what earlier tests resolved from paths."""
-    d = tmp_path / "cache"
-    monkeypatch.setenv(props.CACHE_ENV, str(d))
-    saved = dict(props._session)
-    props._session.clear()
-    yield d
-    props._session.clear()
-    props._session.update(saved)
-
-
 def peroxide85(folder: Path, name: str = "h2o2-85-hdpe", **extra) -> Path:
     """A copy of the shipped H2O2 file with 85 wt% peroxide, its own name, no paper
     figures (the paper treats only 90 %) and a coarse grid over the shipped range."""
@@ -104,7 +92,7 @@ def _strip(result: dict) -> dict:
 
 # -- acceptance: add, list, evaluate and optimize by name and by path --------------
 
-def test_add_registers_lists_and_every_command_accepts_name_and_path(cache, tmp_path, design_file, capsys):
+def test_add_registers_lists_and_every_command_accepts_name_and_path(user_cache, tmp_path, design_file, capsys):
     f = peroxide85(tmp_path)
     assert main(["propellants", "add", str(f), *SURVEY]) == 0
     cap = capsys.readouterr()
@@ -150,7 +138,7 @@ def test_add_registers_lists_and_every_command_accepts_name_and_path(cache, tmp_
         "cea_key": props.resolve_propellant("h2o2-85-hdpe").cea_key}
 
 
-def test_run_by_unregistered_path_records_file_and_reopens(cache, tmp_path, capsys):
+def test_run_by_unregistered_path_records_file_and_reopens(user_cache, tmp_path, capsys):
     f = peroxide85(tmp_path, name="h2o2-85-file")
     sessions = tmp_path / "sessions"
     res = _optimize(tmp_path / "run", str(f), "--session", "--sessions-dir", str(sessions))
@@ -179,7 +167,7 @@ def test_run_by_unregistered_path_records_file_and_reopens(cache, tmp_path, caps
     assert "propellants add FILE" in err
 
 
-def test_a_changed_file_reopens_with_a_warning(cache, tmp_path, capsys):
+def test_a_changed_file_reopens_with_a_warning(user_cache, tmp_path, capsys):
     f = peroxide85(tmp_path, name="h2o2-85-edit")
     res = _optimize(tmp_path / "run", str(f))
     capsys.readouterr()
@@ -193,7 +181,7 @@ def test_a_changed_file_reopens_with_a_warning(cache, tmp_path, capsys):
 # -- a pair given by path travels to other processes by content -------------------
 
 @pytest.mark.slow  # a fresh interpreter imports and compiles the model (~6 s)
-def test_pickled_problem_and_task_work_in_a_process_without_the_file(cache, tmp_path):
+def test_pickled_problem_and_task_work_in_a_process_without_the_file(user_cache, tmp_path):
     from model.evaluate import AscentProblem
     from model.study import RunTask
 
@@ -219,7 +207,7 @@ def test_pickled_problem_and_task_work_in_a_process_without_the_file(cache, tmp_
 
 
 @pytest.mark.slow
-def test_optimize_on_dask_workers_with_a_pair_given_by_path(cache, tmp_path):
+def test_optimize_on_dask_workers_with_a_pair_given_by_path(user_cache, tmp_path):
     """`optimize --propellant FILE --workers 1` gives the in-process result (same chunks)."""
     pytest.importorskip("distributed")
     f = peroxide85(tmp_path, name="h2o2-85-dask")
@@ -231,7 +219,7 @@ def test_optimize_on_dask_workers_with_a_pair_given_by_path(cache, tmp_path):
 
 # -- errors: exit code 2 and one line naming the key, the value, what is allowed ----
 
-def test_add_errors(cache, tmp_path, capsys):
+def test_add_errors(user_cache, tmp_path, capsys):
     bad = peroxide85(tmp_path, name="bad-pair", **{"n = 0.5\n": "n = 1.5\n"})
     err = _exit2(capsys, ["propellants", "add", str(bad)])
     assert "regression.n = 1.5 is not allowed; a mass-flux exponent in (0, 1]" in err and str(bad) in err
@@ -255,7 +243,7 @@ def test_add_errors(cache, tmp_path, capsys):
     assert not (props.registry_dir() / "bad-grid.toml").exists()
 
 
-def test_replace_and_remove(cache, tmp_path, capsys):
+def test_replace_and_remove(user_cache, tmp_path, capsys):
     f = peroxide85(tmp_path, name="h2o2-85-rr")
     assert main(["propellants", "add", str(f), *SURVEY]) == 0
     capsys.readouterr()
@@ -277,7 +265,7 @@ def test_replace_and_remove(cache, tmp_path, capsys):
     assert "is not a registered user pair" in _exit2(capsys, ["propellants", "remove", "h2o2-85-rr"])
 
 
-def test_unknown_propellant_lists_the_registered_names(cache, tmp_path, capsys, design_file):
+def test_unknown_propellant_lists_the_registered_names(user_cache, tmp_path, capsys, design_file):
     f = peroxide85(tmp_path, name="h2o2-85-known")
     assert main(["propellants", "add", str(f), *SURVEY]) == 0
     capsys.readouterr()
@@ -291,7 +279,7 @@ def test_unknown_propellant_lists_the_registered_names(cache, tmp_path, capsys, 
     assert "argument --propellant:" in err and "regression.n = 1.5 is not allowed" in err
 
 
-def test_listing_makes_no_table(cache, tmp_path, capsys):
+def test_listing_makes_no_table(user_cache, tmp_path, capsys):
     f = peroxide85(tmp_path, name="h2o2-85-list")
     assert main(["propellants", "add", str(f), *SURVEY]) == 0
     capsys.readouterr()
@@ -307,7 +295,7 @@ def test_listing_makes_no_table(cache, tmp_path, capsys):
 
 # -- the shared option --------------------------------------------------------------
 
-def test_shared_option_serves_explore_sessions_and_repeated_use(cache, tmp_path, capsys, design_file):
+def test_shared_option_serves_explore_sessions_and_repeated_use(user_cache, tmp_path, capsys, design_file):
     import argparse
 
     from explorer.cli import build_parser
