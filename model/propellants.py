@@ -30,6 +30,7 @@ import json
 import math
 import os
 import threading
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -337,8 +338,6 @@ def reopen_propellant(record: dict) -> str:
     resolves in this process: its name if known with the same CEA inputs, else its
     recorded file (read and adopted). ValueError saying what is missing otherwise; a
     warning if the pair found has other CEA inputs than the run's."""
-    import warnings
-
     name, path, key = record.get("name"), record.get("path"), record.get("cea_key")
     prop = None
     try:
