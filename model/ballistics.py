@@ -14,31 +14,40 @@ solution of the implicit system
 solved by a secant iteration on mdot_ox, warm-started from the previous RK4 stage.
 Thrust from Eqs. 8-9 with the exit pressure of the current expansion ratio (the exit
 area is fixed while the throat erodes by Eq. 10). Each burn is advanced with
-classical RK4 on a uniform grid; the port is integrated as w = D_p^(2n+1), which
-grows exactly linearly in time at constant mdot_ox (Eq. 3), so RK4 only sees the slow
-drift of mdot_ox.
+classical RK4 on a grid geometric in time (:func:`grid_stretch`); the port is
+integrated as w = D_p^(2n+1), which grows exactly linearly in time at constant
+mdot_ox (Eq. 3), so RK4 only sees the slow drift of mdot_ox.
 
 Ignition (burn 1): mdot_ox,0 is a design input, so p_c follows from Eq. 5 alone; the
 tank pressure is p_tk = f p_h,0 (f = 2.5 LOX, 3.5 H2O2) and Z = (p_tk - p_h,0)/mdot_ox,0^2.
 Re-ignition (burn 2, **inferred**, docs/motor.md): Z is kept and p_tk is re-set so that
 Eq. 2 gives mdot_ox,2 at re-ignition with the port and throat of the end of burn 1.
 
-Implementation: the per-design arithmetic is a numba-compiled scalar kernel run over
-the N designs in parallel (``prange``). It is the only implementation; N = 1 (the
-explorer) and N = 10^4 (the optimiser) run the same code. numba pays here because
-the implicit solve at every stage is many small operations: docs/benchmarks.md has
-the before/after figures against the earlier pure-numpy version.
+Implementation (docs/benchmarks.md has the profile behind it): the compiled functions
+here advance a *block of designs in lock step* ("lanes", :data:`model.kernel.LANES`
+per block). Each design's arithmetic is independent of the others in its block, so
+the result of a design does not depend on the batch, but the processor overlaps the
+long dependency chains (log -> exp -> table lookup -> secant update) of different
+designs, which a one-design-at-a-time loop leaves idle. The operating point is
+evaluated in logarithms: ln G, ln(O/F) and ln p_c are carried, so the table lookup
+and the erosion law (Eq. 10) need no logarithms and powers of their own. The batch
+kernel (:mod:`model.kernel`) calls :func:`motor_lanes`; N = 1 (the explorer) and
+N = 10^4 (the optimiser) run the same code.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from .constants import BAR, G0, MM
+from .design import DESIGN_SPACE
+from .jit import max_nan, min_nan, njit
+from .nozzle import exit_mach_scalar, mach_newton_step, pressure_ratio_scalar, thrust_coefficient_scalar
 from .propellants import CEATable, Propellant
+from .structures import S_L_TOT, S_M_PROP, S_M_S, S_D_C, S_D_E, mass_budget
 
 
 @dataclass(frozen=True)
@@ -55,20 +64,55 @@ class BallisticsSettings:
     #: cap of the geometric grid parameter c (:func:`grid_stretch`); 0 = uniform grids
     grid_stretch_max: float = 20.0
 
+    def __post_init__(self):
+        for name in ("steps_burn1", "steps_burn2"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 3):
+                raise ValueError(f"{name} = {v!r}; allowed: an integer >= 3 (cubic thrust interpolation)")
+        for name in ("secant_iterations", "ignition_iterations", "mach_iterations"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 0):
+                raise ValueError(f"{name} = {v!r}; allowed: an integer >= 0")
+
 
 # Reason bits of the ballistics (combined by the motor model into reason codes).
 OUTSIDE_TABLE = 1  #: p_c or O/F left the CEA table
 NO_FLOW = 2  #: tank pressure below head pressure (Eq. 2 has no real root)
 NONFINITE = 4  #: a non-finite number appeared
 
-# Row order of the history block written by the kernel.
-_FIELDS = ("thrust", "mdot_ox", "mdot_fu", "of", "p_c", "p_h", "D_t", "D_p", "eps", "cstar", "gamma", "isp",
-           "r_dot", "m_ox")
+#: Row order of the burn history block (fields, N, K+1) written by the kernel.
+HISTORY_FIELDS = ("thrust", "mdot_ox", "mdot_fu", "of", "p_c", "p_h", "D_t", "D_p", "eps", "cstar", "gamma", "isp",
+                  "r_dot", "m_ox")
+_FIELDS = HISTORY_FIELDS
+(H_THRUST, H_MDOT_OX, H_MDOT_FU, H_OF, H_P_C, H_P_H, H_D_T, H_D_P, H_EPS, H_CSTAR, H_GAMMA, H_ISP, H_R_DOT,
+ H_M_OX) = range(len(HISTORY_FIELDS))
+
+#: Named constants of the erosion correlation, Eq. 10 (mm/s with p_c in bar):
+#: s_dot = s_fac (D_ref/D_t)^0.2 C Phi^a exp(b/Phi + d) p_bar^(e2 Phi^2 + e1 Phi + e0)
+EROSION_COEFF = 6.4392e-5
+EROSION_PHI_EXP = -1.991
+EROSION_EXP_B = -3.1082
+EROSION_EXP_D = 1.84
+EROSION_P_EXP = (1.0365, -0.2641, 0.0535)  #: e0, e1, e2
+EROSION_D_REF = 0.025  #: [m]
+EROSION_D_EXP = 0.2
+#: tank pressure / head pressure at first ignition comes from the propellant; the first
+#: lookup of an ignition starts from this chamber pressure [Pa]
+IGNITION_PC_GUESS = 5.0 * BAR
+#: the smallest oxidizer flow the secant iteration returns [kg/s]
+MDOT_FLOOR = 1e-9
+#: burn 2 lasts at least this long [s] (t_1 >= t_b is flagged by the motor model)
+MIN_BURN2_S = 1e-6
+
+_LN_QUARTER_PI = math.log(0.25 * math.pi)
+_LN_BAR = math.log(BAR)
+_LN_EROSION = math.log(EROSION_COEFF)
+_LN_D_REF = math.log(EROSION_D_REF)
 
 
 @dataclass
 class BurnHistory:
-    """Time histories of one burn on its uniform grid, (N, K+1) arrays, SI units."""
+    """Time histories of one burn on its grid, (N, K+1) arrays, SI units."""
 
     t: np.ndarray  #: time since this burn's ignition [s]
     thrust: np.ndarray  #: vacuum thrust [N]
@@ -108,16 +152,85 @@ class BallisticsResult:
     of_range: tuple = field(default=None)  #: (min, max) over both burns
 
 
+class MotorParams(NamedTuple):
+    """Propellant constants and :class:`BallisticsSettings` as the kernel takes them."""
+
+    n: float  #: mass-flux exponent of Eq. 3
+    rho_fu: float  #: [kg/m^3]
+    of_st: float
+    s_fac: float  #: Eq. 10 prefactor s_dot0 / 1e-4 (s_dot0 in mm/s)
+    tank_pressure_factor: float
+    eta_cstar: float
+    eta_cf: float
+    steps_burn1: int
+    steps_burn2: int
+    secant_iterations: int
+    ignition_iterations: int
+    mach_iterations: int
+    grid_stretch_max: float
+    payload: float  #: m_u [kg]
+    g0: float  #: [m/s^2] of Isp = F / (mdot g0)
+
+
+def motor_params(prop: Propellant, s: BallisticsSettings = BallisticsSettings(), payload: float = 500.0) -> MotorParams:
+    return MotorParams(float(prop.n), float(prop.rho_fu), float(prop.of_st), float(prop.s_dot0_mm_s) / 1.0e-4,
+                       float(prop.tank_pressure_factor), float(s.eta_cstar), float(s.eta_cf), int(s.steps_burn1),
+                       int(s.steps_burn2), int(s.secant_iterations), int(s.ignition_iterations), int(s.mach_iterations),
+                       float(s.grid_stretch_max), float(payload), G0)
+
+
+class MotorColumns(NamedTuple):
+    """Columns of the motor variables in the (N, 16) design array (model.design owns the order)."""
+
+    L_g: int
+    D_p0: int
+    D_t0: int
+    eps_0: int
+    mdot_ox0: int
+    mdot_ox2: int
+    a: int
+    t_b: int
+    t_1: int
+
+
+def motor_columns() -> MotorColumns:
+    return MotorColumns(*(DESIGN_SPACE.index(name) for name in MotorColumns._fields))
+
+
+#: rows of the per-design motor outputs (the (len(MOTOR_FIELDS), N) block of the kernel)
+MOTOR_FIELDS = ("p_tk1", "p_tk2", "Z", "J0", "stretch1", "stretch2", "duration1", "duration2", "flags", "pc_lo",
+                "pc_hi", "of_lo", "of_hi", "m_0", "m_f", "F_max", "OF_avg", "p_c_avg", "r_dot_avg", "Isp_avg", "I_tot",
+                "reason", "m0_flight")
+(M_P_TK1, M_P_TK2, M_Z, M_J0, M_STRETCH1, M_STRETCH2, M_DURATION1, M_DURATION2, M_FLAGS, M_PC_LO, M_PC_HI, M_OF_LO,
+ M_OF_HI, M_M_0, M_M_F, M_F_MAX, M_OF_AVG, M_P_C_AVG, M_R_DOT_AVG, M_ISP_AVG, M_I_TOT, M_REASON,
+ M_M0_FLIGHT) = range(len(MOTOR_FIELDS))
+#: the Table 7 keys among them
+TABLE7_FIELDS = ("F_max", "OF_avg", "p_c_avg", "r_dot_avg", "Isp_avg", "I_tot")
+
+# Motor reason codes (model.motor.MotorReason mirrors them; lower codes take precedence).
+R_OUT_OF_BOUNDS, R_T1_NOT_BEFORE_TB, R_NO_FLOW, R_OUTSIDE_TABLE, R_J0_TOO_LARGE, R_EXIT_WIDER_THAN_CASE, \
+    R_NONFINITE, R_NONPOSITIVE = range(1, 9)
+#: J_0 = A_t / A_p at ignition must stay below this (Sec. 2.1)
+J0_LIMIT = 0.5
+
+# Rows of the operating-point block op[., lane] and the stage-geometry block geo[., lane].
+(OP_M_OX, OP_LN_M, OP_LN_G, OP_GN, OP_M_FU, OP_OF, OP_LN_OF, OP_CS, OP_GAM, OP_P_C, OP_P_H, OP_LN_P, OP_M0,
+ OP_R0) = range(14)
+N_OP = 14
+GEO_D_P, GEO_LN_D_P, GEO_D_T, GEO_LN_D_T, GEO_LN_AP, GEO_K_D, GEO_LN_K_D, GEO_INV_AT, GEO_J2 = range(9)
+N_GEO = 9
+
+
 # ----------------------------------------------------------------------------------------
-# Scalar physics, compiled. ``tab`` is CEATable.kernel_args(); ``c`` the motor constants
-# (k_fu, a_m, n, A_e, eta_c*, eta_CF, s_dot0 factor, O/F_st) of one design.
+# Operating point (Eqs. 1-7), lanes 0..nl-1 of a block. ``tab`` is CEATable.kernel_args().
 # ----------------------------------------------------------------------------------------
-@nb.njit(error_model="numpy", cache=True, inline="always")
-def _lookup(p, of, tab):
-    """(c*_CEA, gamma, Gamma^2): bilinear on the PCHIP-resampled table (CEATable.lookup)."""
+@njit(inline="always")
+def lookup_ln(lnp, lnof, tab):
+    """(c*_CEA, gamma, Gamma^2) at ln p_c, ln O/F: bilinear on the dense table
+    (uniform in ln p_c and ln O/F, :class:`model.propellants.CEATable`), clamped."""
     lnp0, ihp, lnof0, ihof, nP, nOF, pmin, pmax, ofmin, ofmax, fc, fg, fG2 = tab
-    u = (math.log(min(max(p, pmin), pmax)) - lnp0) * ihp
-    v = (math.log(min(max(of, ofmin), ofmax)) - lnof0) * ihof
+    u = (min(max(lnp, math.log(pmin)), math.log(pmax)) - lnp0) * ihp
+    v = (min(max(lnof, math.log(ofmin)), math.log(ofmax)) - lnof0) * ihof
     if not (u == u):  # NaN: read the first cell; the caller flags the design
         u = 0.0
     if not (v == v):
@@ -136,234 +249,511 @@ def _lookup(p, of, tab):
     return cs, g, G2
 
 
-@nb.njit(error_model="numpy", cache=True, inline="always")
-def _gamma_fn2(g):
-    """Gamma(gamma)^2 of Eqs. 1 and 8."""
-    return g * (2.0 / (g + 1.0)) ** ((g + 1.0) / (g - 1.0))
+@njit
+def stage_geometry(nl, geo, D_p, ln_D_p, D_t, ln_k_fu, k_fu):
+    """Per-stage quantities of the port (D_p, ln D_p given) and throat D_t, all lanes."""
+    for l in range(nl):
+        geo[GEO_D_P, l] = D_p[l]
+        geo[GEO_LN_D_P, l] = ln_D_p[l]
+        geo[GEO_D_T, l] = D_t[l]
+        geo[GEO_LN_D_T, l] = math.log(D_t[l])
+        geo[GEO_LN_AP, l] = _LN_QUARTER_PI + 2.0 * ln_D_p[l]
+        geo[GEO_K_D, l] = k_fu[l] * D_p[l]
+        geo[GEO_LN_K_D, l] = ln_k_fu[l] + ln_D_p[l]
+        geo[GEO_INV_AT, l] = 1.0 / (0.25 * math.pi * D_t[l] * D_t[l])
+        r = D_t[l] / D_p[l]
+        geo[GEO_J2, l] = r * r * r * r
 
 
-@nb.njit(error_model="numpy", cache=True)
-def _pressures(m_ox, D_p, A_t, J2, pc_guess, k_fu, n, eta_c, tab):
-    """Given mdot_ox and a p_c guess: (mdot_fu, O/F, c*, gamma, p_c, p_h, G^n).
-
-    Written with logarithms (G^n = exp(n ln G)) because the transcendental calls are
-    what this kernel spends its time on.
-    """
-    lnG = math.log(m_ox / (0.25 * math.pi * D_p * D_p))
-    Gn = math.exp(n * lnG)
-    m_fu = k_fu * D_p * Gn
-    of = m_ox / m_fu
-    cs, gam, G2 = _lookup(pc_guess, of, tab)
-    cs = eta_c * cs
-    p_c = (m_ox + m_fu) * cs / A_t
-    p_h = p_c * (1.0 + 0.5 * G2 * J2)
-    return m_fu, of, cs, gam, p_c, p_h, Gn
+@njit
+def fuel_flow_lanes(nl, op, geo, n):
+    """Eqs. 3-4 at the oxidizer flow op[OP_M_OX]: ln G, G^n, mdot_fu, O/F and ln O/F."""
+    for l in range(nl):
+        op[OP_LN_M, l] = math.log(op[OP_M_OX, l])
+    for l in range(nl):
+        lnG = op[OP_LN_M, l] - geo[GEO_LN_AP, l]
+        op[OP_LN_G, l] = lnG
+        op[OP_GN, l] = math.exp(n * lnG)
+    for l in range(nl):
+        m_fu = geo[GEO_K_D, l] * op[OP_GN, l]
+        op[OP_M_FU, l] = m_fu
+        op[OP_OF, l] = op[OP_M_OX, l] / m_fu
+        op[OP_LN_OF, l] = op[OP_LN_M, l] - geo[GEO_LN_K_D, l] - n * op[OP_LN_G, l]
 
 
-@nb.njit(error_model="numpy", cache=True)
-def _solve_given_mdot(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
-    """Operating point with mdot_ox imposed (ignition): only c*(p_c) is implicit."""
-    A_t = 0.25 * math.pi * D_t * D_t
-    J2 = (D_t / D_p) ** 4
-    p_c = pc_guess
+@njit
+def chamber_lanes(nl, op, geo, eta_c, tab):
+    """Eqs. 5-7 and 1 with c* and gamma looked up at the current guess op[OP_LN_P]:
+    p_c, p_h; then op[OP_LN_P] = ln p_c, the guess of the next evaluation."""
+    for l in range(nl):
+        cs, gam, G2 = lookup_ln(op[OP_LN_P, l], op[OP_LN_OF, l], tab)
+        cs = eta_c * cs
+        p_c = (op[OP_M_OX, l] + op[OP_M_FU, l]) * cs * geo[GEO_INV_AT, l]
+        op[OP_CS, l] = cs
+        op[OP_GAM, l] = gam
+        op[OP_P_C, l] = p_c
+        op[OP_P_H, l] = p_c * (1.0 + 0.5 * G2 * geo[GEO_J2, l])
+    for l in range(nl):
+        op[OP_LN_P, l] = math.log(op[OP_P_C, l])
+
+
+@njit
+def pressures_lanes(nl, op, geo, n, eta_c, tab):
+    """Operating point for the oxidizer flow op[OP_M_OX] (Eqs. 1, 3-7)."""
+    fuel_flow_lanes(nl, op, geo, n)
+    chamber_lanes(nl, op, geo, eta_c, tab)
+
+
+@njit(inline="always")
+def secant_lanes(nl, op, geo, p_tk, Z, iters, n, eta_c, tab):
+    """Operating point for the tank pressure p_tk: secant iteration on mdot_ox (Eq. 2),
+    starting from the guess in op[OP_M_OX] (and op[OP_LN_P] for c*); ``iters`` secant
+    steps after the first fixed-point step, then the final evaluation."""
+    pressures_lanes(nl, op, geo, n, eta_c, tab)
+    for l in range(nl):
+        g0 = math.sqrt(max(p_tk[l] - op[OP_P_H, l], 0.0) / Z[l])
+        op[OP_R0, l] = g0 - op[OP_M_OX, l]
+        op[OP_M0, l] = op[OP_M_OX, l]
+        op[OP_M_OX, l] = g0
     for _ in range(iters):
-        p_c = _pressures(m_ox, D_p, A_t, J2, p_c, k_fu, n, eta_c, tab)[4]
-    return _pressures(m_ox, D_p, A_t, J2, p_c, k_fu, n, eta_c, tab)
+        pressures_lanes(nl, op, geo, n, eta_c, tab)
+        for l in range(nl):
+            m1 = op[OP_M_OX, l]
+            r1 = math.sqrt(max(p_tk[l] - op[OP_P_H, l], 0.0) / Z[l]) - m1
+            den = r1 - op[OP_R0, l]
+            step = r1 * (m1 - op[OP_M0, l]) / den if abs(den) > 1e-300 else 0.0
+            op[OP_M0, l] = m1
+            op[OP_R0, l] = r1
+            op[OP_M_OX, l] = m1 - step
+    for l in range(nl):
+        op[OP_M_OX, l] = max(op[OP_M_OX, l], MDOT_FLOOR)
+    pressures_lanes(nl, op, geo, n, eta_c, tab)
 
 
-@nb.njit(error_model="numpy", cache=True)
-def _solve(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, eta_c, tab):
-    """Operating point for a tank pressure: secant iteration on mdot_ox (Eq. 2)."""
-    A_t = 0.25 * math.pi * D_t * D_t
-    J2 = (D_t / D_p) ** 4
-    m0 = m_guess
-    out = _pressures(m0, D_p, A_t, J2, pc_guess, k_fu, n, eta_c, tab)
-    pc = out[4]
-    g0 = math.sqrt(max(p_tk - out[5], 0.0) / Z)
-    r0 = g0 - m0
-    m1 = g0
+@njit
+def ignite_lanes(nl, op, geo, iters, n, eta_c, tab):
+    """Operating point with mdot_ox imposed (ignition): only c*(p_c) is implicit, so
+    ``iters`` fixed-point steps on p_c (Eq. 5) from the guess op[OP_LN_P]."""
+    fuel_flow_lanes(nl, op, geo, n)
     for _ in range(iters):
-        out = _pressures(m1, D_p, A_t, J2, pc, k_fu, n, eta_c, tab)
-        pc = out[4]
-        r1 = math.sqrt(max(p_tk - out[5], 0.0) / Z) - m1
-        den = r1 - r0
-        step = r1 * (m1 - m0) / den if abs(den) > 1e-300 else 0.0
-        m0, r0 = m1, r1
-        m1 = m1 - step
-    m1 = max(m1, 1e-9)
-    out = _pressures(m1, D_p, A_t, J2, pc, k_fu, n, eta_c, tab)
-    return m1, out, p_tk - out[5] < 0.0
+        chamber_lanes(nl, op, geo, eta_c, tab)
+    chamber_lanes(nl, op, geo, eta_c, tab)
 
 
-@nb.njit(error_model="numpy", cache=True)
-def _exit_state(D_t, gam, mach, A_e, iters):
-    """Exit Mach for the current expansion ratio (Newton on ln(A/A*), warm start), p_e/p_c."""
-    eps = A_e / (0.25 * math.pi * D_t * D_t)
-    gm1 = gam - 1.0
-    expo = (gam + 1.0) / (2.0 * gm1)
-    log_eps = math.log(eps)
-    for _ in range(iters):
-        m2 = mach * mach
-        base = 1.0 + 0.5 * gm1 * m2
-        f = -math.log(mach) + expo * math.log(2.0 / (gam + 1.0) * base) - log_eps
-        mach = max(mach * math.exp(-f * base / (m2 - 1.0)), 1.0 + 1e-6)
-    pe_pc = (1.0 + 0.5 * gm1 * mach * mach) ** (-gam / gm1)
-    return eps, mach, pe_pc
-
-
-@nb.njit(error_model="numpy", cache=True, inline="always")
-def _thrust_coefficient(gam, eps, pe_pc, eta_cf):
-    """Eq. 8 (vacuum)."""
-    return eta_cf * (math.sqrt(_gamma_fn2(gam)) * math.sqrt(
-        2.0 * gam / (gam - 1.0) * (1.0 - pe_pc ** ((gam - 1.0) / gam))) + eps * pe_pc)
-
-
-@nb.njit(error_model="numpy", cache=True, inline="always")
-def _erosion_rate(D_t, of, p_c, of_st, s_fac):
-    """Throat erosion rate, Eq. 10 [m/s] (the correlation is in mm/s with p_c in bar)."""
+@njit
+def erosion_rate_ln(ln_D_t, of, ln_of, ln_p_c, of_st, ln_of_st, s_fac):
+    """Throat erosion rate, Eq. 10 [m/s], from ln D_t, ln(O/F) and ln p_c (one exp)."""
     phi = of / of_st
-    pb = p_c / 1.0e5
-    bracket = (6.4392e-5 * phi ** -1.991 * math.exp(-3.1082 / phi + 1.84)
-               * pb ** (0.0535 * phi * phi - 0.2641 * phi + 1.0365))
-    return s_fac * (0.025 / D_t) ** 0.2 * bracket * 1.0e-3
+    ln_phi = ln_of - ln_of_st
+    e0, e1, e2 = EROSION_P_EXP
+    expo = (_LN_EROSION + EROSION_PHI_EXP * ln_phi + EROSION_EXP_B / phi + EROSION_EXP_D
+            + (e2 * phi * phi + e1 * phi + e0) * (ln_p_c - _LN_BAR) + EROSION_D_EXP * (_LN_D_REF - ln_D_t))
+    return s_fac * math.exp(expo) * MM
 
 
-@nb.njit(error_model="numpy", cache=True, inline="always")
-def _grid_time(T, c, u):
+@njit(inline="always")
+def grid_time(T, c, u):
     """t(u) = T ((1+c)^u - 1) / c: geometric in (t + T/c), uniform for c -> 0."""
     if c < 1e-12:
         return T * u
     return T * math.expm1(u * math.log1p(c)) / c
 
 
-def _burn_kernel_py(D_p0, D_t0, duration, stretch, p_tk, Z, m_guess, pc_guess, mach_guess, K, k_fu, a_m, A_e,
-                    n, eta_c, eta_cf, of_st, s_fac, iters, iters0, mach_iters, tab, H, T_nodes, flags, ranges, end):
-    """One burn for N designs: RK4 on (w = D_p^(2n+1), D_t, m_ox) over the nodes of
-    :func:`grid_times`; fills H[field, i, k] and the node times T_nodes[i, k]."""
-    N = D_p0.shape[0]
+@njit(inline="always")
+def grid_stretch_scalar(n, a_m, D_p0, mdot_ox, duration, c_max):
+    """Grid parameter c = T / t_0 of one burn, capped at ``c_max`` (see :func:`grid_stretch`)."""
+    q = 2.0 * n + 1.0
+    w_dot = 2.0 * q * a_m * (4.0 * mdot_ox / math.pi) ** n
+    c = duration * w_dot / D_p0 ** q
+    if not math.isfinite(c):
+        return 0.0
+    return min(max(c, 0.0), c_max)
+
+
+@njit(inline="always")
+def simpson_weight(k, K):
+    """Weight of node k in the composite Simpson rule on K unit intervals (K even;
+    trapezoid for odd K), times 3 for Simpson: divide the sum by 3 K (Simpson) or K."""
+    if K % 2:
+        return 0.5 if (k == 0 or k == K) else 1.0
+    if k == 0 or k == K:
+        return 1.0
+    return 4.0 if k % 2 else 2.0
+
+
+@njit
+def time_integral_row(values, t, T, c, K):
+    """Integral over one burn of node values (K+1,) on the grid t(u) (:func:`grid_time`):
+    Simpson's rule in u of values * dt/du, dt/du = ln(1+c) (t + T/c) (= T uniform)."""
+    s = 0.0
+    for k in range(K + 1):
+        jac = math.log1p(c) * (t[k] + T / c) if c > 1e-12 else T
+        s += values[k] * jac * simpson_weight(k, K)
+    return s / (K if K % 2 else 3.0 * K)
+
+
+# ----------------------------------------------------------------------------------------
+# One burn, lanes 0..nl-1 of the block starting at design i0
+# ----------------------------------------------------------------------------------------
+@njit
+def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, mach, op, geo, mp, tab,
+               H, T_nodes, MD, flags, ranges):
+    """RK4 on (w = D_p^(2n+1), D_t, m_ox) over the K intervals of the grid t(u) of each
+    lane (duration T, parameter c), starting from the operating-point guess in ``op``
+    and the exit Mach ``mach`` (both updated in place). Writes the node histories
+    H[field, i, k], node times T_nodes[i, k] and total flows MD[i, k] of designs
+    i = i0 + lane, ORs the reason bits into flags[lane] and keeps the running
+    (p_c min, p_c max, O/F min, O/F max) over every stage in ranges[:, lane]."""
+    B = op.shape[1]
+    n = mp.n
     q = 2.0 * n + 1.0
     inv_q = 1.0 / q
-    for i in nb.prange(N):
-        T = duration[i]
-        c_i = stretch[i]
+    ln_of_st = math.log(mp.of_st)
+    w = np.empty(B)
+    D_t = np.empty(B)
+    m_burn = np.empty(B)
+    h = np.empty(B)
+    dw = np.empty((4, B))
+    dDt = np.empty((4, B))
+    dm = np.empty((4, B))
+    Dp_s = np.empty(B)
+    lnDp_s = np.empty(B)
+    Dt_s = np.empty(B)
+    w_s = np.empty(B)
+    D_p = np.empty(B)
+    ln_D_p = np.empty(B)
+    for l in range(nl):
+        i = i0 + l
         for k in range(K + 1):
-            T_nodes[i, k] = _grid_time(T, c_i, k / K)
-        kf, am, ae, ptk, z = k_fu[i], a_m[i], A_e[i], p_tk[i], Z[i]
-        mg, pcg, mach = m_guess[i], pc_guess[i], mach_guess[i]
-        fl = 0
-        pcmin, pcmax, ofmin, ofmax = np.inf, -np.inf, np.inf, -np.inf
-        D_p, D_t = D_p0[i], D_t0[i]
-        w = D_p**q
-        m_burn = 0.0
-        dw = np.empty(4)
-        dt = np.empty(4)
-        dm = np.empty(4)
+            T_nodes[i, k] = grid_time(T[l], c[l], k / K)
+        D_p[l] = D_p0[l]
+        ln_D_p[l] = math.log(D_p0[l])
+        w[l] = math.exp(q * ln_D_p[l])
+        D_t[l] = D_t0[l]
+        m_burn[l] = 0.0
+    for k in range(K + 1):
+        last = k == K
+        for l in range(nl):
+            h[l] = 0.0 if last else T_nodes[i0 + l, k + 1] - T_nodes[i0 + l, k]
+        for st in range(1 if last else 4):
+            # stage state: RK4 stages 0 (node), 1-2 (half step), 3 (full step)
+            if st == 0:  # the node: the carried port diameter (burn 2 starts on burn 1's last)
+                for l in range(nl):
+                    w_s[l] = w[l]
+                    Dt_s[l] = D_t[l]
+                    Dp_s[l] = D_p[l]
+                    lnDp_s[l] = ln_D_p[l]
+            else:
+                frac = 1.0 if st == 3 else 0.5
+                for l in range(nl):
+                    w_s[l] = w[l] + frac * h[l] * dw[st - 1, l]
+                    Dt_s[l] = D_t[l] + frac * h[l] * dDt[st - 1, l]
+                for l in range(nl):
+                    lnDp_s[l] = math.log(w_s[l]) * inv_q
+                for l in range(nl):
+                    Dp_s[l] = math.exp(lnDp_s[l])
+            stage_geometry(nl, geo, Dp_s, lnDp_s, Dt_s, ln_k_fu, k_fu)
+            secant_lanes(nl, op, geo, p_tk, Z, mp.ignition_iterations if (k == 0 and st == 0) else mp.secant_iterations,
+                         n, mp.eta_cstar, tab)
+            for l in range(nl):
+                m_ox = op[OP_M_OX, l]
+                p_c = op[OP_P_C, l]
+                of = op[OP_OF, l]
+                if p_tk[l] - op[OP_P_H, l] < 0.0:
+                    flags[l] |= NO_FLOW
+                ranges[0, l] = min(ranges[0, l], p_c)
+                ranges[1, l] = max(ranges[1, l], p_c)
+                ranges[2, l] = min(ranges[2, l], of)
+                ranges[3, l] = max(ranges[3, l], of)
+                r_dot = a_m[l] * op[OP_GN, l]
+                dw[st, l] = q * (w_s[l] / Dp_s[l]) * (2.0 * r_dot)  # d(D_p^q)/dt = q D_p^(q-1) 2 r_dot
+                dDt[st, l] = 2.0 * erosion_rate_ln(geo[GEO_LN_D_T, l], of, op[OP_LN_OF, l], op[OP_LN_P, l], mp.of_st,
+                                                   ln_of_st, mp.s_fac)
+                dm[st, l] = m_ox
+            if st == 0:  # node value: record the history
+                for l in range(nl):
+                    i = i0 + l
+                    gam = op[OP_GAM, l]
+                    eps = A_e[l] * geo[GEO_INV_AT, l]
+                    log_eps = math.log(eps)
+                    m = mach[l]
+                    for _ in range(mp.mach_iterations):
+                        m = mach_newton_step(m, gam, log_eps)
+                    mach[l] = m
+                    cf = thrust_coefficient_scalar(gam, eps, pressure_ratio_scalar(m, gam), mp.eta_cf)
+                    m_ox = op[OP_M_OX, l]
+                    mdot = m_ox + op[OP_M_FU, l]
+                    F = mdot * op[OP_CS, l] * cf
+                    H[H_THRUST, i, k] = F
+                    H[H_MDOT_OX, i, k] = m_ox
+                    H[H_MDOT_FU, i, k] = op[OP_M_FU, l]
+                    H[H_OF, i, k] = op[OP_OF, l]
+                    H[H_P_C, i, k] = op[OP_P_C, l]
+                    H[H_P_H, i, k] = op[OP_P_H, l]
+                    H[H_D_T, i, k] = Dt_s[l]
+                    H[H_D_P, i, k] = Dp_s[l]
+                    H[H_EPS, i, k] = eps
+                    H[H_CSTAR, i, k] = op[OP_CS, l]
+                    H[H_GAMMA, i, k] = gam
+                    H[H_ISP, i, k] = F / (mdot * mp.g0)
+                    H[H_R_DOT, i, k] = a_m[l] * op[OP_GN, l]
+                    H[H_M_OX, i, k] = m_burn[l]
+                    MD[i, k] = mdot
+        if not last:
+            for l in range(nl):
+                c6 = h[l] / 6.0
+                w[l] = w[l] + c6 * (dw[0, l] + 2.0 * dw[1, l] + 2.0 * dw[2, l] + dw[3, l])
+                ln_D_p[l] = math.log(w[l]) * inv_q
+                D_p[l] = math.exp(ln_D_p[l])
+                D_t[l] = D_t[l] + c6 * (dDt[0, l] + 2.0 * dDt[1, l] + 2.0 * dDt[2, l] + dDt[3, l])
+                m_burn[l] = m_burn[l] + c6 * (dm[0, l] + 2.0 * dm[1, l] + 2.0 * dm[2, l] + dm[3, l])
+
+
+@njit(inline="always")
+def _inside(p, of, tab):
+    pmin, pmax, ofmin, ofmax = tab[6], tab[7], tab[8], tab[9]
+    return p >= pmin and p <= pmax and of >= ofmin and of <= ofmax
+
+
+_FINITE_FIELDS = (H_THRUST, H_MDOT_OX, H_MDOT_FU, H_P_C, H_D_P, H_D_T)
+
+
+@njit(inline="always")
+def _all_finite(H, i, K):
+    """Thrust, flows, p_c, D_p and D_t of design i finite at every node."""
+    for f in _FINITE_FIELDS:
         for k in range(K + 1):
-            h = T_nodes[i, k + 1] - T_nodes[i, k] if k < K else 0.0
-            for st in range(4 if k < K else 1):
-                if st == 0:
-                    Dp_s, Dt_s = D_p, D_t
-                elif st == 3:
-                    Dp_s, Dt_s = (w + h * dw[2]) ** inv_q, D_t + h * dt[2]
-                else:
-                    Dp_s, Dt_s = (w + 0.5 * h * dw[st - 1]) ** inv_q, D_t + 0.5 * h * dt[st - 1]
-                m_ox, out, noflow = _solve(Dp_s, Dt_s, ptk, z, mg, pcg, iters0 if k == 0 and st == 0 else iters,
-                                           kf, n, eta_c, tab)
-                m_fu, of, cs, gam, p_c, p_h, Gn = out
-                mg, pcg = m_ox, p_c
-                if noflow:
-                    fl |= 2
-                pcmin = min(pcmin, p_c)
-                pcmax = max(pcmax, p_c)
-                ofmin = min(ofmin, of)
-                ofmax = max(ofmax, of)
-                r_dot = am * Gn
-                dDp = 2.0 * r_dot
-                dw[st] = q * Dp_s ** (q - 1.0) * dDp
-                dt[st] = 2.0 * _erosion_rate(Dt_s, of, p_c, of_st, s_fac)
-                dm[st] = m_ox
-                if st == 0:  # node value: record the history
-                    eps, mach, pe_pc = _exit_state(Dt_s, gam, mach, ae, mach_iters)
-                    cf = _thrust_coefficient(gam, eps, pe_pc, eta_cf)
-                    mdot = m_ox + m_fu
-                    F = mdot * cs * cf
-                    H[0, i, k] = F
-                    H[1, i, k] = m_ox
-                    H[2, i, k] = m_fu
-                    H[3, i, k] = of
-                    H[4, i, k] = p_c
-                    H[5, i, k] = p_h
-                    H[6, i, k] = Dt_s
-                    H[7, i, k] = Dp_s
-                    H[8, i, k] = eps
-                    H[9, i, k] = cs
-                    H[10, i, k] = gam
-                    H[11, i, k] = F / (mdot * 9.80665)
-                    H[12, i, k] = r_dot
-                    H[13, i, k] = m_burn
-            if k < K:
-                h = T_nodes[i, k + 1] - T_nodes[i, k]
-                c = h / 6.0
-                w = w + c * (dw[0] + 2.0 * dw[1] + 2.0 * dw[2] + dw[3])
-                D_p = w**inv_q
-                D_t = D_t + c * (dt[0] + 2.0 * dt[1] + 2.0 * dt[2] + dt[3])
-                m_burn = m_burn + c * (dm[0] + 2.0 * dm[1] + 2.0 * dm[2] + dm[3])
-        flags[i] = fl
-        ranges[0, i] = pcmin
-        ranges[1, i] = pcmax
-        ranges[2, i] = ofmin
-        ranges[3, i] = ofmax
-        end[0, i] = mg
-        end[1, i] = pcg
-        end[2, i] = mach
+            if not math.isfinite(H[f, i, k]):
+                return False
+    return True
 
 
-def _ignite_kernel_py(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab, out):
-    """Operating point at an ignition with imposed mdot_ox, N designs: out rows (p_c, p_h, gamma)."""
-    for i in nb.prange(D_p.shape[0]):
-        r = _solve_given_mdot(m_ox[i], D_p[i], D_t[i], pc_guess[i], iters, k_fu[i], n, eta_c, tab)
-        out[0, i] = r[4]
-        out[1, i] = r[5]
-        out[2, i] = r[3]
+@njit
+def motor_lanes(i0, nl, B, x, oob, cols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out):
+    """The motor model of designs i0 .. i0+nl-1 (one block): both burns, the mass budget
+    (Eqs. 11-20), Table 7 and the motor reason codes.
+
+    x : (N, 16) designs (out-of-bounds rows already replaced by the centre of the box);
+    oob : (N,) bool, the rows that were out of bounds. Outputs: burn histories H1, H2
+    (fields, N, K+1), node times T1, T2 and total flows MD1, MD2 (N, K+1), per-design
+    rows motor_out[MOTOR_FIELDS] and struct_out[STRUCTURE_FIELDS].
+    """
+    n = mp.n
+    K1, K2 = mp.steps_burn1, mp.steps_burn2
+    op = np.empty((N_OP, B))
+    geo = np.empty((N_GEO, B))
+    D_p0 = np.empty(B)
+    ln_D_p0 = np.empty(B)
+    D_t0 = np.empty(B)
+    k_fu = np.empty(B)
+    ln_k_fu = np.empty(B)
+    a_m = np.empty(B)
+    A_e = np.empty(B)
+    mach = np.empty(B)
+    T = np.empty(B)
+    c = np.empty(B)
+    p_tk = np.empty(B)
+    Z = np.empty(B)
+    flags = np.zeros(B, dtype=np.int64)
+    r1 = np.empty((4, B))
+    r2 = np.empty((4, B))
+    for l in range(nl):
+        i = i0 + l
+        a = x[i, cols.a]
+        D_p0[l] = x[i, cols.D_p0]
+        ln_D_p0[l] = math.log(D_p0[l])
+        D_t0[l] = x[i, cols.D_t0]
+        k_fu[l] = mp.rho_fu * x[i, cols.L_g] * math.pi * a * MM  # mdot_fu = k_fu D_p G^n
+        ln_k_fu[l] = math.log(k_fu[l])
+        a_m[l] = a * MM  # r_dot [m/s] = a_m G^n
+        D_e = D_t0[l] * math.sqrt(x[i, cols.eps_0])
+        A_e[l] = 0.25 * math.pi * D_e * D_e
+        op[OP_M_OX, l] = x[i, cols.mdot_ox0]
+        op[OP_LN_P, l] = math.log(IGNITION_PC_GUESS)
+        for j in range(4):
+            r1[j, l] = math.inf if j % 2 == 0 else -math.inf
+            r2[j, l] = r1[j, l]
+    # -- first ignition: mdot_ox,0 imposed; c*(p_c) the only implicit dependence (Eq. 5)
+    stage_geometry(nl, geo, D_p0, ln_D_p0, D_t0, ln_k_fu, k_fu)
+    ignite_lanes(nl, op, geo, mp.ignition_iterations, n, mp.eta_cstar, tab)
+    for l in range(nl):
+        i = i0 + l
+        m0 = x[i, cols.mdot_ox0]
+        p_h0 = op[OP_P_H, l]
+        p_tk[l] = mp.tank_pressure_factor * p_h0
+        Z[l] = (p_tk[l] - p_h0) / (m0 * m0)
+        mach[l] = exit_mach_scalar(x[i, cols.eps_0], op[OP_GAM, l])
+        T[l] = x[i, cols.t_1]
+        c[l] = grid_stretch_scalar(n, a_m[l], D_p0[l], m0, T[l], mp.grid_stretch_max)
+        op[OP_M_OX, l] = m0
+        motor_out[M_P_TK1, i] = p_tk[l]
+        motor_out[M_Z, i] = Z[l]
+        motor_out[M_J0, i] = (D_t0[l] / D_p0[l]) ** 2
+        motor_out[M_STRETCH1, i] = c[l]
+    burn_lanes(nl, i0, K1, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, mach, op, geo, mp, tab, H1, T1, MD1,
+               flags, r1)
+    # -- second ignition: same Z, tank pressure re-set for mdot_ox,2 (inferred); the first
+    # lookup starts from the last chamber pressure of burn 1 (op[OP_LN_P])
+    D_p1 = np.empty(B)
+    ln_D_p1 = np.empty(B)
+    D_t1 = np.empty(B)
+    for l in range(nl):
+        i = i0 + l
+        D_p1[l] = H1[H_D_P, i, K1]
+        ln_D_p1[l] = math.log(D_p1[l])
+        D_t1[l] = H1[H_D_T, i, K1]
+        op[OP_M_OX, l] = x[i, cols.mdot_ox2]
+    stage_geometry(nl, geo, D_p1, ln_D_p1, D_t1, ln_k_fu, k_fu)
+    ignite_lanes(nl, op, geo, mp.ignition_iterations, n, mp.eta_cstar, tab)
+    for l in range(nl):
+        i = i0 + l
+        m2 = x[i, cols.mdot_ox2]
+        p_tk[l] = op[OP_P_H, l] + Z[l] * m2 * m2
+        T[l] = max(x[i, cols.t_b] - x[i, cols.t_1], MIN_BURN2_S)
+        c[l] = grid_stretch_scalar(n, a_m[l], D_p1[l], m2, T[l], mp.grid_stretch_max)
+        op[OP_M_OX, l] = m2
+        motor_out[M_P_TK2, i] = p_tk[l]
+        motor_out[M_STRETCH2, i] = c[l]
+    burn_lanes(nl, i0, K2, D_p1, D_t1, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, mach, op, geo, mp, tab, H2, T2, MD2,
+               flags, r2)
+    # -- per design: table checks, mass budget (Eqs. 11-20), Table 7, reason
+    for l in range(nl):
+        i = i0 + l
+        pc_lo, pc_hi = min_nan(r1[0, l], r2[0, l]), max_nan(r1[1, l], r2[1, l])
+        of_lo, of_hi = min_nan(r1[2, l], r2[2, l]), max_nan(r1[3, l], r2[3, l])
+        fl = flags[l]
+        if not (_inside(pc_lo, of_lo, tab) and _inside(pc_hi, of_hi, tab)):
+            fl |= OUTSIDE_TABLE
+        if not (math.isfinite(Z[l]) and _all_finite(H1, i, K1)
+                and _all_finite(H2, i, K2)):
+            fl |= NONFINITE
+        p_h_max = -math.inf
+        mdot_ox_max = -math.inf
+        mdot_ox_min = math.inf
+        F_max = -math.inf
+        for H, K in ((H1, K1), (H2, K2)):
+            for k in range(K + 1):
+                p_h_max = max_nan(p_h_max, H[H_P_H, i, k])
+                mdot_ox_max = max_nan(mdot_ox_max, H[H_MDOT_OX, i, k])
+                mdot_ox_min = min_nan(mdot_ox_min, H[H_MDOT_OX, i, k])
+                F_max = max_nan(F_max, H[H_THRUST, i, k])
+        mass_budget(struct_out, i, sp, x[i, cols.L_g], D_p0[l], D_t0[l], x[i, cols.eps_0], H2[H_D_P, i, K2],
+                    H1[H_M_OX, i, K1] + H2[H_M_OX, i, K2], p_h_max,
+                    max_nan(motor_out[M_P_TK1, i], motor_out[M_P_TK2, i]), mdot_ox_max)
+        # Table 7: averages over the total burning time (both burns)
+        t1, t2 = T1[i, K1], T2[i, K2]
+        motor_out[M_DURATION1, i] = t1
+        motor_out[M_DURATION2, i] = t2
+        c1, c2 = motor_out[M_STRETCH1, i], motor_out[M_STRETCH2, i]
+        t_b = t1 + t2
+        I_tot = (time_integral_row(H1[H_THRUST, i], T1[i], t1, c1, K1)
+                 + time_integral_row(H2[H_THRUST, i], T2[i], t2, c2, K2))
+        for f, row in ((H_OF, M_OF_AVG), (H_P_C, M_P_C_AVG), (H_R_DOT, M_R_DOT_AVG), (H_ISP, M_ISP_AVG)):
+            motor_out[row, i] = (time_integral_row(H1[f, i], T1[i], t1, c1, K1)
+                                 + time_integral_row(H2[f, i], T2[i], t2, c2, K2)) / t_b
+        m_s = struct_out[S_M_S, i]
+        m_prop = struct_out[S_M_PROP, i]
+        m_0 = mp.payload + m_s + m_prop
+        motor_out[M_F_MAX, i] = F_max
+        motor_out[M_I_TOT, i] = I_tot
+        motor_out[M_M_0, i] = m_0
+        motor_out[M_M_F, i] = mp.payload + m_s
+        motor_out[M_FLAGS, i] = fl
+        motor_out[M_PC_LO, i] = pc_lo
+        motor_out[M_PC_HI, i] = pc_hi
+        motor_out[M_OF_LO, i] = of_lo
+        motor_out[M_OF_HI, i] = of_hi
+        # reason: the first rule broken, in code order
+        finite = (math.isfinite(m_0) and math.isfinite(I_tot) and math.isfinite(struct_out[S_L_TOT, i])
+                  and (fl & NONFINITE) == 0)
+        positive = m_prop > 0.0 and m_s > 0.0 and mdot_ox_min > 0.0
+        reason = 0
+        if oob[i]:
+            reason = R_OUT_OF_BOUNDS
+        elif x[i, cols.t_1] >= x[i, cols.t_b]:
+            reason = R_T1_NOT_BEFORE_TB
+        elif fl & NO_FLOW:
+            reason = R_NO_FLOW
+        elif fl & OUTSIDE_TABLE:
+            reason = R_OUTSIDE_TABLE
+        elif motor_out[M_J0, i] >= J0_LIMIT:
+            reason = R_J0_TOO_LARGE
+        elif struct_out[S_D_E, i] > struct_out[S_D_C, i]:
+            reason = R_EXIT_WIDER_THAN_CASE
+        elif not finite:
+            reason = R_NONFINITE
+        elif not positive:
+            reason = R_NONPOSITIVE
+        motor_out[M_REASON, i] = reason
+        # lift-off mass the flight uses: a stand-in for rows without a usable mass, which
+        # keep the worst cost whatever they fly
+        usable = math.isfinite(m_0) and m_0 > mp.payload
+        motor_out[M_M0_FLIGHT, i] = m_0 if usable else 2.0 * mp.payload
 
 
-@nb.njit(error_model="numpy", cache=True)
-def _exit_mach_cold(eps, gam):
-    """Supersonic exit Mach from scratch (ignition), 30 Newton steps from M = 3."""
-    mach = 3.0
-    gm1 = gam - 1.0
-    expo = (gam + 1.0) / (2.0 * gm1)
-    log_eps = math.log(max(eps, 1.0 + 1e-9))
-    for _ in range(30):
-        m2 = mach * mach
-        base = 1.0 + 0.5 * gm1 * m2
-        f = -math.log(mach) + expo * math.log(2.0 / (gam + 1.0) * base) - log_eps
-        mach = max(mach * math.exp(-f * base / (m2 - 1.0)), 1.0 + 1e-6)
-    return mach
+# ----------------------------------------------------------------------------------------
+# NumPy-facing helpers
+# ----------------------------------------------------------------------------------------
+def grid_stretch(mc: "MotorConstants", D_p0, mdot_ox, duration, c_max):
+    """Grid parameter c = T / t_0 per design, capped at ``c_max``.
+
+    With constant mdot_ox, Eq. 3 gives w = D_p^(2n+1) = w_0 + w' t with
+    w' = 2 (2n+1) a (4 mdot_ox / pi)^n, i.e. D_p ~ (t + t_0)^(1/(2n+1)), t_0 = w_0 / w'.
+    A grid geometric in (t + t_0) resolves that power law equally well everywhere; a
+    uniform one under-resolves the start when t_0 << T (a small port with a large flow).
+    """
+    args = np.broadcast_arrays(*(np.asarray(a, float) for a in (mc.a_m, D_p0, mdot_ox, duration)))
+    return np.array([grid_stretch_scalar(mc.n, a, d, m, t, c_max) for a, d, m, t in zip(*(a.ravel() for a in args))])
 
 
-def _compiled(py_func):
-    """Two compilations of one kernel: threaded over designs for large batches, serial
-    for small ones (a parallel region costs ~0.1-10 ms of thread wake-up, which would
-    dominate the explorer's one-design evaluations)."""
-    par = nb.njit(error_model="numpy", cache=True, parallel=True)(py_func)
-    ser = nb.njit(error_model="numpy", cache=True)(py_func)
-
-    def run(n, *args):
-        return (par if n >= PARALLEL_MIN_DESIGNS else ser)(*args)
-
-    return run
+def grid_times(duration, stretch, K):
+    """(N, K+1) node times of the burn grid: t_k = T ((1+c)^(k/K) - 1) / c."""
+    T = np.atleast_1d(np.asarray(duration, float))
+    c = np.broadcast_to(np.asarray(stretch, float), T.shape)
+    return np.array([[grid_time(Ti, ci, k / K) for k in range(K + 1)] for Ti, ci in zip(T, c)])
 
 
-#: batches smaller than this run the serial compilation of the kernels
-PARALLEL_MIN_DESIGNS = 64
-_burn_kernel = _compiled(_burn_kernel_py)
-_ignite_kernel = _compiled(_ignite_kernel_py)
+@njit
+def _ignite_one(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
+    op = np.empty((N_OP, 1))
+    geo = np.empty((N_GEO, 1))
+    stage_geometry(1, geo, np.array([D_p]), np.array([math.log(D_p)]), np.array([D_t]),
+                   np.array([math.log(k_fu)]), np.array([k_fu]))
+    op[OP_M_OX, 0] = m_ox
+    op[OP_LN_P, 0] = math.log(pc_guess)
+    ignite_lanes(1, op, geo, iters, n, eta_c, tab)
+    return op[OP_P_C, 0], op[OP_P_H, 0], op[OP_GAM, 0]
+
+
+@njit
+def _operating_point_one(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, eta_c, tab):
+    op = np.empty((N_OP, 1))
+    geo = np.empty((N_GEO, 1))
+    stage_geometry(1, geo, np.array([D_p]), np.array([math.log(D_p)]), np.array([D_t]),
+                   np.array([math.log(k_fu)]), np.array([k_fu]))
+    op[OP_M_OX, 0] = m_guess
+    op[OP_LN_P, 0] = math.log(pc_guess)
+    secant_lanes(1, op, geo, np.array([p_tk]), np.array([Z]), iters, n, eta_c, tab)
+    return (op[OP_M_OX, 0], op[OP_M_FU, 0], op[OP_OF, 0], op[OP_CS, 0], op[OP_GAM, 0], op[OP_P_C, 0], op[OP_P_H, 0],
+            op[OP_GN, 0], p_tk - op[OP_P_H, 0] < 0.0)
+
+
+@njit
+def _erosion_one(D_t, of, p_c, of_st, s_fac):
+    return erosion_rate_ln(math.log(D_t), of, math.log(of), math.log(p_c), of_st, math.log(of_st), s_fac)
+
+
+@njit
+def _thrust_one(A_e, D_t, gam, cs, mdot, eta_cf):
+    eps = A_e / (0.25 * math.pi * D_t * D_t)
+    mach = exit_mach_scalar(eps, gam)
+    return mdot * cs * thrust_coefficient_scalar(gam, eps, pressure_ratio_scalar(mach, gam), eta_cf)
 
 
 class MotorConstants:
-    """Per-design constants of Eqs. 3-10, (N,) arrays, shared by the kernels and the
-    reference integrator."""
+    """Per-design constants of Eqs. 3-10 for the scalar entry points that the REFERENCE
+    integrator (model/reference_motor.py) and the tests use; the same compiled
+    operating point as the kernel, fully converged on request."""
 
     def __init__(self, prop: Propellant, table: CEATable, s: BallisticsSettings, L_g, a, D_e):
         self.prop, self.table, self.s = prop, table, s
@@ -380,122 +770,21 @@ class MotorConstants:
         return self.k_fu * D_p * (m_ox / (0.25 * np.pi * D_p**2)) ** self.n
 
     def ignite(self, m_ox, D_p, D_t, pc_guess, iters):
-        out = np.empty((3, D_p.shape[0]))
-        _ignite_kernel(D_p.shape[0], np.ascontiguousarray(m_ox, dtype=float), np.ascontiguousarray(D_p, dtype=float),
-                       np.ascontiguousarray(D_t, dtype=float), np.ascontiguousarray(pc_guess, dtype=float),
-                       iters, self.k_fu, self.n, self.s.eta_cstar, self.tab, out)
-        return out[0], out[1], out[2]
+        """Operating point at an ignition with imposed mdot_ox: (p_c, p_h, gamma) arrays."""
+        rows = [_ignite_one(float(m), float(dp), float(dt), float(pc), int(iters), float(k), self.n,
+                            self.s.eta_cstar, self.tab)
+                for m, dp, dt, pc, k in zip(*np.broadcast_arrays(m_ox, D_p, D_t, pc_guess, self.k_fu))]
+        out = np.array(rows, dtype=float).reshape(-1, 3)
+        return out[:, 0], out[:, 1], out[:, 2]
 
     def operating_point(self, i, D_p, D_t, p_tk, Z, m_guess, pc_guess, iters):
-        """Scalar operating point of design ``i`` (reference integrator)."""
-        m_ox, out, noflow = _solve(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, self.k_fu[i], self.n,
-                                   self.s.eta_cstar, self.tab)
-        return (m_ox,) + tuple(out) + (noflow,)
+        """Scalar operating point of design ``i``: (m_ox, m_fu, O/F, c*, gamma, p_c, p_h,
+        G^n, no_flow)."""
+        return _operating_point_one(float(D_p), float(D_t), float(p_tk), float(Z), float(m_guess), float(pc_guess),
+                                    int(iters), float(self.k_fu[i]), self.n, self.s.eta_cstar, self.tab)
 
     def erosion_rate(self, D_t, of, p_c):
-        return _erosion_rate(D_t, of, p_c, self.of_st, self.s_fac)
+        return _erosion_one(float(D_t), float(of), float(p_c), self.of_st, self.s_fac)
 
     def thrust(self, i, D_t, gam, cs, mdot):
-        mach = _exit_mach_cold(self.A_e[i] / (0.25 * np.pi * D_t * D_t), gam)
-        eps, mach, pe = _exit_state(D_t, gam, mach, self.A_e[i], 5)
-        return mdot * cs * _thrust_coefficient(gam, eps, pe, self.s.eta_cf)
-
-
-def grid_stretch(mc: "MotorConstants", D_p0, mdot_ox, duration, c_max):
-    """Grid parameter c = T / t_0 per design, capped at ``c_max``.
-
-    With constant mdot_ox, Eq. 3 gives w = D_p^(2n+1) = w_0 + w' t with
-    w' = 2 (2n+1) a (4 mdot_ox / pi)^n, i.e. D_p ~ (t + t_0)^(1/(2n+1)), t_0 = w_0 / w'.
-    A grid geometric in (t + t_0) resolves that power law equally well everywhere; a
-    uniform one under-resolves the start when t_0 << T (a small port with a large flow).
-    """
-    q = 2.0 * mc.n + 1.0
-    w_dot = 2.0 * q * mc.a_m * (4.0 * mdot_ox / np.pi) ** mc.n
-    with np.errstate(all="ignore"):
-        c = duration * w_dot / D_p0**q
-    return np.where(np.isfinite(c), np.clip(c, 0.0, c_max), 0.0)
-
-
-def grid_times(duration, stretch, K):
-    """(N, K+1) node times of the burn grid: t_k = T ((1+c)^(k/K) - 1) / c."""
-    u = np.arange(K + 1) / K
-    T = np.asarray(duration, float)[:, None]
-    c = np.asarray(stretch, float)[:, None]
-    with np.errstate(all="ignore"):
-        geo = T * np.expm1(u[None, :] * np.log1p(c)) / np.where(c > 1e-12, c, 1.0)
-    return np.where(c > 1e-12, geo, T * u[None, :])
-
-
-def _run_burn(mc: MotorConstants, D_p0, D_t0, duration, p_tk, Z, m_guess, pc_guess, mach_guess, steps):
-    N = D_p0.shape[0]
-    K = int(steps)
-    stretch = grid_stretch(mc, D_p0, m_guess, duration, mc.s.grid_stretch_max)
-    H = np.empty((len(_FIELDS), N, K + 1))
-    T_nodes = np.empty((N, K + 1))
-    flags = np.zeros(N, dtype=np.int64)
-    ranges = np.empty((4, N))
-    end = np.empty((3, N))
-    f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-    s = mc.s
-    _burn_kernel(N, f(D_p0), f(D_t0), f(duration), f(stretch), f(p_tk), f(Z), f(m_guess), f(pc_guess),
-                 f(mach_guess), K, mc.k_fu, mc.a_m, mc.A_e, mc.n, s.eta_cstar, s.eta_cf, mc.of_st, mc.s_fac,
-                 s.secant_iterations, s.ignition_iterations, s.mach_iterations, mc.tab, H, T_nodes, flags, ranges,
-                 end)
-    hist = BurnHistory(t=T_nodes, p_tk=p_tk, stretch=stretch, **{name: H[j] for j, name in enumerate(_FIELDS)})
-    return hist, flags, ranges, end
-
-
-def simulate(prop: Propellant, table: CEATable, x: dict, settings: BallisticsSettings = BallisticsSettings()) -> BallisticsResult:
-    """Both burns for N designs.
-
-    Parameters
-    ----------
-    x : mapping of (N,) arrays with keys L_g, D_p0, D_t0, eps_0, mdot_ox0, mdot_ox2, a,
-        t_b, t_1 (SI; `a` in mm/s (m^2 s/kg)^n).
-    """
-    D_p0 = np.ascontiguousarray(x["D_p0"], dtype=float)
-    D_t0 = np.ascontiguousarray(x["D_t0"], dtype=float)
-    D_e = D_t0 * np.sqrt(x["eps_0"])
-    mc = MotorConstants(prop, table, settings, x["L_g"], x["a"], D_e)
-    N = D_p0.shape[0]
-    # -- first ignition: mdot_ox,0 imposed; c*(p_c) the only implicit dependence (Eq. 5)
-    m0 = np.ascontiguousarray(x["mdot_ox0"], dtype=float)
-    p_c0, p_h0, gam0 = mc.ignite(m0, D_p0, D_t0, np.full(N, 5.0 * BAR), settings.ignition_iterations)
-    p_tk1 = prop.tank_pressure_factor * p_h0
-    Z = (p_tk1 - p_h0) / (m0 * m0)
-    J0 = (D_t0 / D_p0) ** 2
-    mach0 = _exit_mach_vec(np.asarray(x["eps_0"], float), gam0)
-    b1, f1, r1, e1 = _run_burn(mc, D_p0, D_t0, x["t_1"], p_tk1, Z, m0, p_c0, mach0, settings.steps_burn1)
-    # -- second ignition: same Z, tank pressure re-set for mdot_ox,2 (inferred)
-    D_p1, D_t1 = b1.D_p[:, -1], b1.D_t[:, -1]
-    m2 = np.ascontiguousarray(x["mdot_ox2"], dtype=float)
-    p_c2, p_h2, _ = mc.ignite(m2, D_p1, D_t1, b1.p_c[:, -1], settings.ignition_iterations)
-    p_tk2 = p_h2 + Z * m2 * m2
-    t2 = np.maximum(x["t_b"] - x["t_1"], 1e-6)  # t_1 >= t_b is flagged by the motor model
-    b2, f2, r2, _ = _run_burn(mc, D_p1, D_t1, t2, p_tk2, Z, m2, p_c2, e1[2], settings.steps_burn2)
-    flags = f1 | f2
-    pc_lo, pc_hi = np.minimum(r1[0], r2[0]), np.maximum(r1[1], r2[1])
-    of_lo, of_hi = np.minimum(r1[2], r2[2]), np.maximum(r1[3], r2[3])
-    outside = ~(table.inside(pc_lo, of_lo) & table.inside(pc_hi, of_hi))
-    flags |= np.where(outside, OUTSIDE_TABLE, 0)
-    finite = np.isfinite(Z)
-    for b in (b1, b2):
-        for arr in (b.thrust, b.mdot_ox, b.mdot_fu, b.p_c, b.D_p, b.D_t):
-            finite &= np.isfinite(arr).all(axis=1)
-    flags |= np.where(finite, 0, NONFINITE)
-    return BallisticsResult(burn1=b1, burn2=b2, Z=Z, J0=J0, flags=flags, p_c_range=(pc_lo, pc_hi),
-                            of_range=(of_lo, of_hi))
-
-
-def _exit_mach_vec_kernel_py(eps, gam, out):
-    for i in nb.prange(eps.shape[0]):
-        out[i] = _exit_mach_cold(eps[i], gam[i])
-
-
-_exit_mach_vec_kernel = _compiled(_exit_mach_vec_kernel_py)
-
-
-def _exit_mach_vec(eps, gam):
-    out = np.empty(eps.shape[0])
-    _exit_mach_vec_kernel(eps.shape[0], np.ascontiguousarray(eps), np.ascontiguousarray(gam), out)
-    return out
+        return _thrust_one(float(self.A_e[i]), float(D_t), float(gam), float(cs), float(mdot), self.s.eta_cf)

@@ -11,13 +11,16 @@ from enum import IntEnum
 
 import numpy as np
 
+from . import kernel
+from .ballistics import BallisticsSettings
 from .cost import cost as cost_fn
 from .design import DESIGN_SPACE, Design
 from .mission import DEFAULT_MISSION, Mission
-from .motor import MOTOR_REASON_TEXT, MotorReason, MotorResult, evaluate_motor
-from .propellants import get_propellant
-from .ballistics import BallisticsSettings
-from .trajectory import BurnProfile, FlightReason, TrajectoryResult, TrajectorySteps, fly
+from .motor import MOTOR_REASON_TEXT, MotorReason, MotorResult, motor_result, sanitize
+from .propellants import get_propellant, load_table
+from .structures import StructureSettings
+from .kernel_flight import flight_params, record_buffer
+from .trajectory import FlightReason, TrajectoryResult, TrajectorySteps, trajectory_result
 
 FLIGHT_OFFSET = 10
 
@@ -121,10 +124,6 @@ class Evaluation:
         return Design.from_array(self.x[i], self.propellant)
 
 
-def _profile(burn) -> BurnProfile:
-    return BurnProfile(duration=burn.duration, thrust=burn.thrust, mdot=burn.mdot, stretch=burn.stretch)
-
-
 def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: bool = False,
              ballistics_settings: BallisticsSettings = BallisticsSettings(),
              steps: TrajectorySteps = TrajectorySteps()) -> Evaluation:
@@ -132,22 +131,23 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
 
     ``record=True`` fills ``flight.history`` for design 0 (for the explorer and plots).
     ``ballistics_settings`` and ``steps`` set the discretisation (defaults: docs/benchmarks.md).
+    Motor and flight run in one compiled batch kernel (:mod:`model.kernel`).
     """
-    x = np.atleast_2d(np.array(x, dtype=float))
-    motor = evaluate_motor(x, propellant, payload=mission.payload, ballistics_settings=ballistics_settings)
-    b1, b2 = motor.ballistics.burn1, motor.ballistics.burn2
-    motor_ok = motor.reason == 0
+    prop = get_propellant(propellant)
+    x, oob, xs = sanitize(x, prop.name)
     # Every row is flown, also those whose motor breaks a design rule (J_0, D_e <= D_c, ...):
-    # their numbers are finite and the report shows what the design would do. Only rows
-    # without a usable mass or inside the bounds fly a harmless stand-in. Such rows keep
-    # the worst cost whatever they fly.
+    # their numbers are finite and the report shows what the design would do. Rows out
+    # of bounds fly their clipped values; rows without a usable mass fly a stand-in
+    # (the kernel's m0_flight). Such rows keep the worst cost whatever they fly.
+    out = kernel.run(xs, oob, prop, load_table(prop.name), ballistics_settings, StructureSettings(), mission.payload,
+                     x_flight=_safe_x(x, ~oob, prop.name) if oob.any() else xs, flight=flight_params(mission, steps),
+                     record=record_buffer(steps) if record else None)
+    motor = motor_result(prop, x, out, mission.payload)
+    flight = trajectory_result(out.flight, out.record, mission)
+    motor_ok = motor.reason == 0
     with np.errstate(all="ignore"):
         usable = np.isfinite(motor.m_0) & (motor.m_0 > mission.payload)
-        m0 = np.where(usable, motor.m_0, mission.payload * 2.0)
-        oob = motor.reason == MotorReason.OUT_OF_BOUNDS
-        flight = fly(_safe_x(motor.x, ~oob, propellant) if oob.any() else motor.x,
-                     _profile(b1), _profile(b2), m0, mission=mission, record=record, steps=steps)
-        lam = np.where(usable, mission.payload / m0, 0.0)
+        lam = np.where(usable, mission.payload / np.where(usable, motor.m_0, 1.0), 0.0)
         flew = motor_ok & (flight.reason == 0)
         meets = flew & (flight.dh <= mission.tol_h) & (flight.dv <= mission.tol_v) & (
             flight.dtheta <= mission.tol_theta)

@@ -1,4 +1,4 @@
-"""Exact two-body (Kepler) motion about a spherical Moon, vectorised over N states.
+"""Exact two-body (Kepler) motion about a spherical Moon.
 
 Used for the coast arc of the ascent (paper Sec. 3.2: "following a coasting phase of
 duration t_co"); during the coast only Eq. 27 acts, so the motion is a conic and has
@@ -9,12 +9,19 @@ The universal Kepler equation is solved with the Laguerre-Conway iteration
 (Conway 1986, "An improved algorithm due to Laguerre for the solution of Kepler's
 equation"), which converges from a crude start for every conic.
 
-Shapes: ``r`` and ``v`` are (N, 3) [m], [m/s]; ``dt`` is scalar or (N,) [s];
-``mu`` is [m^3/s^2].  Nothing here knows about rockets.
+The implementation is the compiled scalar functions (``*_scalar``), which the batch
+kernel calls per design; :func:`propagate`, :func:`conic`, :func:`min_radius_during`
+and :func:`stumpff` are their NumPy interface. Shapes there: ``r`` and ``v`` are
+(N, 3) [m], [m/s]; ``dt`` is scalar or (N,) [s]; ``mu`` is [m^3/s^2].  Nothing here
+knows about rockets.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .jit import clip_nan, min_nan, njit
 
 #: |z| below which C(z), S(z) are evaluated from their Taylor series (no cancellation).
 _SERIES_Z = 1.0
@@ -22,42 +29,164 @@ _SERIES_Z = 1.0
 _SERIES_TERMS = 12
 #: Cap on sqrt(-z) for hyperbolic arguments: cosh(700) is near the float limit.
 _SQRT_Z_MAX = 700.0
+#: Laguerre-Conway order n (Conway 1986 recommends 5)
+_LAGUERRE_N = 5.0
+#: default iteration cap and relative step tolerance of :func:`propagate`
+MAX_ITER = 60
+TOL = 1e-14
+#: |alpha r| below which a conic counts as parabolic in :func:`min_radius_during`
+_PARABOLIC = 1e-9
 
 
-def stumpff(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+@njit
+def stumpff_scalar(z):
     """Stumpff functions C(z) = sum (-z)^k/(2k+2)!, S(z) = sum (-z)^k/(2k+3)!.
 
     Closed forms for |z| >= 1 (trigonometric for z > 0, hyperbolic for z < 0, written
     with half-angle sines so that C has no cancellation), series below.
     """
-    z = np.asarray(z, dtype=float)
-    C = np.empty_like(z)
-    S = np.empty_like(z)
-    small = np.abs(z) < _SERIES_Z
-    pos = (z >= _SERIES_Z)
-    neg = (z <= -_SERIES_Z)
-    if small.any():
-        zs = z[small]
-        c_term = np.full_like(zs, 0.5)  # 1/2!
-        s_term = np.full_like(zs, 1.0 / 6.0)  # 1/3!
-        c_sum = c_term.copy()
-        s_sum = s_term.copy()
+    if abs(z) < _SERIES_Z:
+        c_term = 0.5  # 1/2!
+        s_term = 1.0 / 6.0  # 1/3!
+        c_sum = c_term
+        s_sum = s_term
         for k in range(1, _SERIES_TERMS):
-            c_term = c_term * (-zs) / ((2 * k + 1) * (2 * k + 2))
-            s_term = s_term * (-zs) / ((2 * k + 2) * (2 * k + 3))
+            c_term = c_term * (-z) / ((2 * k + 1) * (2 * k + 2))
+            s_term = s_term * (-z) / ((2 * k + 2) * (2 * k + 3))
             c_sum += c_term
             s_sum += s_term
-        C[small] = c_sum
-        S[small] = s_sum
-    if pos.any():
-        sz = np.sqrt(z[pos])
-        C[pos] = 2.0 * np.sin(0.5 * sz) ** 2 / z[pos]
-        S[pos] = (sz - np.sin(sz)) / sz**3
-    if neg.any():
-        sz = np.minimum(np.sqrt(-z[neg]), _SQRT_Z_MAX)
-        C[neg] = 2.0 * np.sinh(0.5 * sz) ** 2 / sz**2
-        S[neg] = (np.sinh(sz) - sz) / sz**3
-    return C, S
+        return c_sum, s_sum
+    if z >= _SERIES_Z:
+        sz = math.sqrt(z)
+        return 2.0 * math.sin(0.5 * sz) ** 2 / z, (sz - math.sin(sz)) / (sz * sz * sz)
+    if z <= -_SERIES_Z:
+        sz = min(math.sqrt(-z), _SQRT_Z_MAX)
+        return 2.0 * math.sinh(0.5 * sz) ** 2 / (sz * sz), (math.sinh(sz) - sz) / (sz * sz * sz)
+    return math.nan, math.nan
+
+
+@njit
+def propagate_scalar(rx, ry, rz, vx, vy, vz, dt, mu):
+    """State (r1, v1) after ``dt`` seconds of two-body motion (see :func:`propagate`);
+    at most :data:`MAX_ITER` Laguerre-Conway steps, until a step is below :data:`TOL`
+    relative."""
+    sqmu = math.sqrt(mu)
+    r0 = math.sqrt(rx * rx + ry * ry + rz * rz)
+    v02 = vx * vx + vy * vy + vz * vz
+    sigma0 = (rx * vx + ry * vy + rz * vz) / sqmu
+    alpha = 2.0 / r0 - v02 / mu
+    beta = 1.0 - alpha * r0
+    target = sqmu * dt
+    # Start: mean-motion estimate for ellipses (multi-revolution safe), the straight-line
+    # estimate otherwise (Vallado 2013, Alg. 8 uses the same idea).
+    chi = target * alpha if alpha > 1e-3 / r0 else target / r0
+    nl = _LAGUERRE_N
+    for _ in range(MAX_ITER):
+        z = alpha * chi * chi
+        C, S = stumpff_scalar(z)
+        F = sigma0 * chi * chi * C + beta * chi * chi * chi * S + r0 * chi - target
+        dF = sigma0 * chi * (1.0 - z * S) + beta * chi * chi * C + r0
+        ddF = sigma0 * (1.0 - z * C) + beta * chi * (1.0 - z * S)
+        disc = math.sqrt(abs((nl - 1.0) ** 2 * dF * dF - nl * (nl - 1.0) * F * ddF))
+        denom = dF + math.copysign(disc, dF)
+        step = nl * F / denom if denom != 0.0 else 0.0
+        chi = chi - step
+        if abs(step) <= TOL * (abs(chi) + 1.0) or not math.isfinite(step):
+            break
+    z = alpha * chi * chi
+    C, S = stumpff_scalar(z)
+    f = 1.0 - chi * chi * C / r0
+    g = dt - chi * chi * chi * S / sqmu
+    x1, y1, z1 = f * rx + g * vx, f * ry + g * vy, f * rz + g * vz
+    rn = math.sqrt(x1 * x1 + y1 * y1 + z1 * z1)
+    fdot = sqmu * chi * (z * S - 1.0) / (rn * r0)
+    gdot = 1.0 - chi * chi * C / rn
+    return x1, y1, z1, fdot * rx + gdot * vx, fdot * ry + gdot * vy, fdot * rz + gdot * vz
+
+
+@njit
+def conic_scalar(rx, ry, rz, vx, vy, vz, mu):
+    """Osculating conic: (energy, h, p, e, r_periapsis, r_apoapsis, inclination)."""
+    rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+    v2 = vx * vx + vy * vy + vz * vz
+    hx = ry * vz - rz * vy
+    hy = rz * vx - rx * vz
+    hz = rx * vy - ry * vx
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    energy = 0.5 * v2 - mu / rn
+    p = h * h / mu
+    e = math.sqrt(max(1.0 + 2.0 * energy * p / mu, 0.0))
+    r_a = p / (1.0 - e) if e < 1.0 else math.inf
+    inc = math.acos(clip_nan(hz / h, -1.0, 1.0))
+    return energy, h, p, e, p / (1.0 + e), r_a, inc
+
+
+@njit
+def min_radius_scalar(rx, ry, rz, vx, vy, vz, dt, mu, r1n):
+    """Smallest distance from the centre during [0, dt] given |r(dt)| = ``r1n``
+    (see :func:`min_radius_during`)."""
+    energy, h, p, e, r_p, r_a, inc = conic_scalar(rx, ry, rz, vx, vy, vz, mu)
+    rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+    rv = rx * vx + ry * vy + rz * vz
+    alpha = -2.0 * energy / mu  # 1/a
+    passage = rv < 0.0  # near-parabolic fallback
+    if alpha * rn > _PARABOLIC or alpha * rn < -_PARABOLIC:
+        sqmua = math.sqrt(abs(mu / alpha))
+        nmot = math.sqrt(mu * abs(alpha) ** 3)
+        if alpha * rn > _PARABOLIC:  # ellipse: e sin E = r.v / sqrt(mu a)
+            E = math.atan2(rv / sqmua, 1.0 - rn * alpha)
+            M = E - rv / sqmua
+            passage = ((-M) % (2.0 * math.pi)) / nmot <= dt
+        else:  # hyperbola: e sinh H = r.v / sqrt(-mu a); a passage only while approaching
+            Hh = math.asinh(rv / (sqmua * max(e, 1e-300)))
+            Mh = rv / sqmua - Hh
+            passage = (-Mh / nmot if Mh < 0.0 else math.inf) <= dt
+    out = min_nan(rn, r1n)
+    if passage:
+        out = min_nan(out, r_p)
+    return out
+
+
+# -------------------------------------------------------------------------------------
+# NumPy interface
+# -------------------------------------------------------------------------------------
+@njit
+def _stumpff_loop(z, C, S):
+    for i in range(z.shape[0]):
+        C[i], S[i] = stumpff_scalar(z[i])
+
+
+@njit
+def _propagate_loop(r, v, dt, mu, r1, v1):
+    for i in range(r.shape[0]):
+        r1[i, 0], r1[i, 1], r1[i, 2], v1[i, 0], v1[i, 1], v1[i, 2] = propagate_scalar(
+            r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], dt[i], mu)
+
+
+@njit
+def _conic_loop(r, v, mu, out):
+    for i in range(r.shape[0]):
+        el = conic_scalar(r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], mu)
+        for k in range(7):
+            out[k, i] = el[k]
+
+
+@njit
+def _min_radius_loop(r, v, dt, mu, out):
+    for i in range(r.shape[0]):
+        x1, y1, z1, _, _, _ = propagate_scalar(r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], dt[i], mu)
+        out[i] = min_radius_scalar(r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], dt[i], mu,
+                                   math.sqrt(x1 * x1 + y1 * y1 + z1 * z1))
+
+
+def stumpff(z) -> tuple[np.ndarray, np.ndarray]:
+    """Stumpff functions C(z), S(z) of an array (see :func:`stumpff_scalar`)."""
+    z = np.asarray(z, dtype=float)
+    flat = np.ascontiguousarray(z).ravel()
+    C = np.empty_like(flat)
+    S = np.empty_like(flat)
+    _stumpff_loop(flat, C, S)
+    return C.reshape(z.shape), S.reshape(z.shape)
 
 
 def _as_states(r, v) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +197,15 @@ def _as_states(r, v) -> tuple[np.ndarray, np.ndarray]:
     return r, v
 
 
-def propagate(r, v, dt, mu: float, max_iter: int = 60, tol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
+def _rows(r, v, dt=None):
+    r2d = np.ascontiguousarray(np.atleast_2d(r), dtype=float)
+    v2d = np.ascontiguousarray(np.atleast_2d(v), dtype=float)
+    if dt is None:
+        return r2d, v2d
+    return r2d, v2d, np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=float), (r2d.shape[0],)))
+
+
+def propagate(r, v, dt, mu: float) -> tuple[np.ndarray, np.ndarray]:
     """State after ``dt`` seconds of two-body motion (exact up to round-off).
 
     Parameters
@@ -89,53 +226,16 @@ def propagate(r, v, dt, mu: float, max_iter: int = 60, tol: float = 1e-14) -> tu
     Universal variable chi with z = alpha chi^2, alpha = 2/r0 - v0^2/mu = 1/a:
     sqrt(mu) dt = sigma0 chi^2 C + (1 - alpha r0) chi^3 S + r0 chi, sigma0 = r0.v0/sqrt(mu).
     Solved by Laguerre-Conway (n = 5); then the Lagrange coefficients f, g, fdot, gdot.
-    Rows whose input is not finite give non-finite output; no exception is raised.
+    Each row iterates until its own step is below :data:`TOL` relative (at most
+    :data:`MAX_ITER` steps), so a row's result never depends on the other rows. Rows whose input is not finite give non-finite output;
+    no exception is raised.
     """
     r, v = _as_states(r, v)
-    single = r.ndim == 1
-    r2d = np.atleast_2d(r)
-    v2d = np.atleast_2d(v)
-    n = r2d.shape[0]
-    dt = np.broadcast_to(np.asarray(dt, dtype=float), (n,)).copy()
-    sqmu = np.sqrt(mu)
-    with np.errstate(all="ignore"):
-        r0 = np.sqrt(np.einsum("ij,ij->i", r2d, r2d))
-        v02 = np.einsum("ij,ij->i", v2d, v2d)
-        sigma0 = np.einsum("ij,ij->i", r2d, v2d) / sqmu
-        alpha = 2.0 / r0 - v02 / mu
-        beta = 1.0 - alpha * r0
-        target = sqmu * dt
-        # Start: mean-motion estimate for ellipses (multi-revolution safe), the
-        # straight-line estimate otherwise (Vallado 2013, Alg. 8 uses the same idea).
-        chi = np.where(alpha > 1e-3 / r0, target * alpha, target / r0)
-        nl = 5.0
-        # Rows stop moving once converged, so a row's result never depends on the other
-        # rows of the batch (chunked and whole-batch evaluation agree bit for bit).
-        active = np.ones(chi.shape, dtype=bool)
-        for _ in range(max_iter):
-            z = alpha * chi * chi
-            C, S = stumpff(z)
-            F = sigma0 * chi * chi * C + beta * chi**3 * S + r0 * chi - target
-            dF = sigma0 * chi * (1.0 - z * S) + beta * chi * chi * C + r0
-            ddF = sigma0 * (1.0 - z * C) + beta * chi * (1.0 - z * S)
-            disc = np.sqrt(np.abs((nl - 1.0) ** 2 * dF * dF - nl * (nl - 1.0) * F * ddF))
-            denom = dF + np.copysign(disc, dF)
-            step = np.where(active & (denom != 0.0), nl * F / denom, 0.0)
-            chi = chi - step
-            done = (np.abs(step) <= tol * (np.abs(chi) + 1.0)) | ~np.isfinite(step)
-            active &= ~done
-            if not active.any():
-                break
-        z = alpha * chi * chi
-        C, S = stumpff(z)
-        f = 1.0 - chi * chi * C / r0
-        g = dt - chi**3 * S / sqmu
-        r1 = f[:, None] * r2d + g[:, None] * v2d
-        rn = np.sqrt(np.einsum("ij,ij->i", r1, r1))
-        fdot = sqmu * chi * (z * S - 1.0) / (rn * r0)
-        gdot = 1.0 - chi * chi * C / rn
-        v1 = fdot[:, None] * r2d + gdot[:, None] * v2d
-    if single:
+    r2d, v2d, dt = _rows(r, v, dt)
+    r1 = np.empty_like(r2d)
+    v1 = np.empty_like(v2d)
+    _propagate_loop(r2d, v2d, dt, float(mu), r1, v1)
+    if r.ndim == 1:
         return r1[0], v1[0]
     return r1, v1
 
@@ -149,21 +249,10 @@ def conic(r, v, mu: float) -> dict[str, np.ndarray]:
     +z (the body's rotation axis).
     """
     r, v = _as_states(r, v)
-    r2d = np.atleast_2d(r)
-    v2d = np.atleast_2d(v)
-    with np.errstate(all="ignore"):
-        rn = np.sqrt(np.einsum("ij,ij->i", r2d, r2d))
-        v2 = np.einsum("ij,ij->i", v2d, v2d)
-        hvec = np.cross(r2d, v2d)
-        h = np.sqrt(np.einsum("ij,ij->i", hvec, hvec))
-        energy = 0.5 * v2 - mu / rn
-        p = h * h / mu
-        e = np.sqrt(np.maximum(1.0 + 2.0 * energy * p / mu, 0.0))
-        r_p = p / (1.0 + e)
-        r_a = np.where(e < 1.0, p / (1.0 - e), np.inf)
-        inc = np.arccos(np.clip(hvec[:, 2] / h, -1.0, 1.0))
-    return {"energy": energy, "h": h, "p": p, "e": e, "r_periapsis": r_p, "r_apoapsis": r_a,
-            "inclination": inc}
+    r2d, v2d = _rows(r, v)
+    out = np.empty((7, r2d.shape[0]))
+    _conic_loop(r2d, v2d, float(mu), out)
+    return dict(zip(("energy", "h", "p", "e", "r_periapsis", "r_apoapsis", "inclination"), out))
 
 
 def min_radius_during(r, v, dt, mu: float) -> np.ndarray:
@@ -177,34 +266,7 @@ def min_radius_during(r, v, dt, mu: float) -> np.ndarray:
     passage is assumed whenever r . v < 0.
     """
     r, v = _as_states(r, v)
-    r2d = np.atleast_2d(r)
-    v2d = np.atleast_2d(v)
-    n = r2d.shape[0]
-    dt = np.broadcast_to(np.asarray(dt, dtype=float), (n,))
-    el = conic(r2d, v2d, mu)
-    r1, _ = propagate(r2d, v2d, dt, mu)
-    with np.errstate(all="ignore"):
-        rn = np.sqrt(np.einsum("ij,ij->i", r2d, r2d))
-        rv = np.einsum("ij,ij->i", r2d, v2d)
-        r1n = np.sqrt(np.einsum("ij,ij->i", r1, r1))
-        e = el["e"]
-        alpha = -2.0 * el["energy"] / mu  # 1/a
-        ell = alpha * rn > 1e-9
-        hyp = alpha * rn < -1e-9
-        passage = rv < 0.0  # near-parabolic fallback
-        # ellipse
-        a = 1.0 / alpha
-        sqmua = np.sqrt(np.abs(mu * a))
-        E = np.arctan2(rv / sqmua, 1.0 - rn * alpha)
-        M = E - (rv / sqmua)  # e sin E = r.v / sqrt(mu a)
-        nmot = np.sqrt(mu * np.abs(alpha) ** 3)
-        t_peri_ell = np.mod(-M, 2.0 * np.pi) / nmot
-        # hyperbola: e sinh H = r.v / sqrt(-mu a)
-        Hh = np.arcsinh(rv / (sqmua * np.maximum(e, 1e-300)))
-        Mh = rv / sqmua - Hh
-        t_peri_hyp = np.where(Mh < 0.0, -Mh / nmot, np.inf)
-        passage = np.where(ell, t_peri_ell <= dt, passage)
-        passage = np.where(hyp, t_peri_hyp <= dt, passage)
-        out = np.minimum(rn, r1n)
-        out = np.where(passage, np.minimum(out, el["r_periapsis"]), out)
+    r2d, v2d, dt = _rows(r, v, dt)
+    out = np.empty(r2d.shape[0])
+    _min_radius_loop(r2d, v2d, dt, float(mu), out)
     return out

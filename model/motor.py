@@ -2,8 +2,8 @@
 
 :func:`evaluate_motor` maps an (N, 16) design array to the two burns' time histories,
 the Table 6 mass budget and dimensions, the Table 7 operating conditions and a reason
-code per design (0 = the motor can be built and fired). One implementation serves
-N = 1 and N = 10^4.
+code per design (0 = the motor can be built and fired). It runs the motor part of the
+batch kernel (:mod:`model.kernel`); one implementation serves N = 1 and N = 10^4.
 """
 from __future__ import annotations
 
@@ -13,10 +13,13 @@ from enum import IntEnum
 import numpy as np
 
 from . import ballistics as bl
+from . import kernel
 from .design import DESIGN_SPACE, Design
 from .geometry import RocketGeometry, build_layout
+from .jit import njit
+from .kernel import KernelOutput
 from .propellants import get_propellant, load_table
-from .structures import StructureResult, StructureSettings, size
+from .structures import StructureResult, StructureSettings, structure_result
 
 
 class MotorReason(IntEnum):
@@ -32,6 +35,10 @@ class MotorReason(IntEnum):
     NONFINITE = 7  #: a non-finite quantity appeared
     NONPOSITIVE = 8  #: a mass, length or flow came out <= 0
 
+
+assert [int(r) for r in MotorReason][1:] == [bl.R_OUT_OF_BOUNDS, bl.R_T1_NOT_BEFORE_TB, bl.R_NO_FLOW, bl.R_OUTSIDE_TABLE,
+                                           bl.R_J0_TOO_LARGE, bl.R_EXIT_WIDER_THAN_CASE, bl.R_NONFINITE,
+                                           bl.R_NONPOSITIVE]
 
 MOTOR_REASON_TEXT = {
     MotorReason.OK: "motor OK",
@@ -91,31 +98,53 @@ class MotorResult:
         )
 
 
-def _simpson_weights(K: int) -> np.ndarray:
-    """Composite Simpson weights on K (even) uniform intervals of unit length
-    (trapezoid weights for odd K)."""
-    w = np.ones(K + 1)
-    if K % 2:
-        w[0] = w[-1] = 0.5
-        return w
-    w[1:-1:2] = 4.0
-    w[2:-1:2] = 2.0
-    return w / 3.0
+@njit
+def _time_integral_loop(values, t, T, c, out):
+    K = values.shape[1] - 1
+    for i in range(values.shape[0]):
+        out[i] = bl.time_integral_row(values[i], t[i], T[i], c[i], K)
 
 
 def time_integral(burn: bl.BurnHistory, values: np.ndarray) -> np.ndarray:
-    """Integral over one burn of a (N, K+1) history.
+    """Integral over one burn of a (N, K+1) history (:func:`model.ballistics.time_integral_row`).
 
     The grid is uniform in u with t = T ((1+c)^u - 1)/c (model.ballistics.grid_times),
     so the integral is Simpson's rule in u of values * dt/du, dt/du = ln(1+c) (t + T/c)
     (= T for the uniform grid).
     """
-    K = values.shape[1] - 1
-    T = burn.duration[:, None]
-    c = burn.stretch[:, None]
-    with np.errstate(all="ignore"):
-        jac = np.where(c > 1e-12, np.log1p(c) * (burn.t + T / np.where(c > 1e-12, c, 1.0)), T)
-    return (values * jac) @ _simpson_weights(K) / K
+    values = np.ascontiguousarray(values, dtype=float)
+    out = np.empty(values.shape[0])
+    _time_integral_loop(values, np.ascontiguousarray(burn.t), np.ascontiguousarray(burn.duration),
+                        np.ascontiguousarray(burn.stretch, dtype=float), out)
+    return out
+
+
+def sanitize(x, propellant: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, bad, xs): the (N, 16) designs as floats, the (N,) mask of rows out of bounds or
+    not finite, and x with those rows replaced by the centre of the box (so that the
+    arithmetic stays finite; their reason code says why they are not evaluated)."""
+    x = np.atleast_2d(np.array(x, dtype=float))
+    if x.ndim != 2 or x.shape[1] != len(DESIGN_SPACE):
+        raise ValueError(f"design array has {x.shape[-1]} columns; expected {len(DESIGN_SPACE)}")
+    bad = DESIGN_SPACE.out_of_bounds(x, propellant)
+    lo, hi = DESIGN_SPACE.bounds(propellant)
+    return x, bad, np.where(bad[:, None], 0.5 * (lo + hi), x)
+
+
+def motor_result(prop, x: np.ndarray, out: KernelOutput, payload: float) -> MotorResult:
+    """:class:`MotorResult` viewing the kernel's blocks."""
+    m = {name: out.motor[k] for k, name in enumerate(bl.MOTOR_FIELDS)}
+
+    def burn(H, T, p_tk, stretch):
+        return bl.BurnHistory(t=T, p_tk=p_tk, stretch=stretch, **{name: H[j] for j, name in enumerate(bl.HISTORY_FIELDS)})
+
+    b = bl.BallisticsResult(
+        burn1=burn(out.H1, out.T1, m["p_tk1"], m["stretch1"]), burn2=burn(out.H2, out.T2, m["p_tk2"], m["stretch2"]),
+        Z=m["Z"], J0=m["J0"], flags=m["flags"].astype(np.int64), p_c_range=(m["pc_lo"], m["pc_hi"]),
+        of_range=(m["of_lo"], m["of_hi"]))
+    return MotorResult(
+        propellant=prop.name, x=x, ballistics=b, structure=structure_result(out.structure), m_0=m["m_0"], m_f=m["m_f"],
+        table7={k: m[k] for k in bl.TABLE7_FIELDS}, reason=m["reason"].astype(np.int64), payload=payload)
 
 
 def evaluate_motor(
@@ -134,67 +163,9 @@ def evaluate_motor(
     propellant : "lox-wax" or "h2o2-hdpe".
     """
     prop = get_propellant(propellant)
-    table = load_table(prop.name)
-    x = np.atleast_2d(np.array(x, dtype=float))
-    if x.shape[1] != len(DESIGN_SPACE):
-        raise ValueError(f"design array has {x.shape[1]} columns; expected {len(DESIGN_SPACE)}")
-    N = x.shape[0]
-    reason = np.zeros(N, dtype=np.int64)
-
-    def mark(mask, code):
-        nonlocal reason
-        reason = np.where((reason == 0) & mask, int(code), reason)
-
-    bad = DESIGN_SPACE.out_of_bounds(x, prop.name)
-    mark(bad, MotorReason.OUT_OF_BOUNDS)
-    # Out-of-bounds rows are replaced by the centre of the box so the arithmetic stays finite.
-    lo, hi = DESIGN_SPACE.bounds(prop.name)
-    xs = np.where(bad[:, None], 0.5 * (lo + hi), x)
-    col = {n: np.ascontiguousarray(DESIGN_SPACE.column(xs, n)) for n in DESIGN_SPACE.names}
-    mark(col["t_1"] >= col["t_b"], MotorReason.T1_NOT_BEFORE_TB)
-
-    with np.errstate(all="ignore"):
-        b = bl.simulate(prop, table, col, ballistics_settings)
-        b1, b2 = b.burn1, b.burn2
-        mark((b.flags & bl.NO_FLOW) != 0, MotorReason.NO_FLOW)
-        mark((b.flags & bl.OUTSIDE_TABLE) != 0, MotorReason.OUTSIDE_TABLE)
-        mark(b.J0 >= 0.5, MotorReason.J0_TOO_LARGE)
-        st = size(
-            prop,
-            L_g=col["L_g"], D_p0=col["D_p0"], D_t0=col["D_t0"], eps_0=col["eps_0"],
-            D_p_end=b2.D_p[:, -1],
-            m_ox_burned=b1.m_ox[:, -1] + b2.m_ox[:, -1],
-            p_h_max=np.maximum(b1.p_h.max(axis=1), b2.p_h.max(axis=1)),
-            p_tk_max=np.maximum(b1.p_tk, b2.p_tk),
-            mdot_ox_max=np.maximum(b1.mdot_ox.max(axis=1), b2.mdot_ox.max(axis=1)),
-            settings=structure_settings,
-        )
-        mark(st.dims["D_e"] > st.dims["D_c"], MotorReason.EXIT_WIDER_THAN_CASE)
-        # Table 7: averages over the total burning time (both burns)
-        t_b = b1.duration + b2.duration
-
-        def avg(name):
-            return (time_integral(b1, getattr(b1, name)) + time_integral(b2, getattr(b2, name))) / t_b
-
-        I_tot = time_integral(b1, b1.thrust) + time_integral(b2, b2.thrust)
-        table7 = {
-            "F_max": np.maximum(b1.thrust.max(axis=1), b2.thrust.max(axis=1)),
-            "OF_avg": avg("of"),
-            "p_c_avg": avg("p_c"),
-            "r_dot_avg": avg("r_dot"),
-            "Isp_avg": avg("isp"),
-            "I_tot": I_tot,
-        }
-        m_0 = payload + st.m_s + st.m_prop
-        m_f = payload + st.m_s
-        finite = np.isfinite(m_0) & np.isfinite(I_tot) & np.isfinite(st.L_tot) & ((b.flags & bl.NONFINITE) == 0)
-        mark(~finite, MotorReason.NONFINITE)
-        positive = (st.m_prop > 0) & (st.m_s > 0) & (b1.mdot_ox.min(axis=1) > 0) & (b2.mdot_ox.min(axis=1) > 0)
-        mark(~positive, MotorReason.NONPOSITIVE)
-    return MotorResult(
-        propellant=prop.name, x=x, ballistics=b, structure=st, m_0=m_0, m_f=m_f, table7=table7,
-        reason=reason, payload=payload,
-    )
+    x, bad, xs = sanitize(x, prop.name)
+    out = kernel.run(xs, bad, prop, load_table(prop.name), ballistics_settings, structure_settings, payload)
+    return motor_result(prop, x, out, payload)
 
 
 def evaluate_motor_design(design: Design, **kwargs) -> MotorResult:

@@ -8,10 +8,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
+from .jit import clip_nan, max_nan, njit, min_nan
 from .propellants import Propellant
+
+#: Eq. 16: m_noz = NOZZLE_REF_MASS_KG (m_prop / NOZZLE_REF_PROPELLANT_KG)^(2/3) (eps / NOZZLE_REF_EPS)^(1/4)
+NOZZLE_REF_MASS_KG = 125.0
+NOZZLE_REF_PROPELLANT_KG = 5400.0
+NOZZLE_REF_EPS = 10.0
 
 
 @dataclass(frozen=True)
@@ -48,16 +55,62 @@ class StructureSettings:
     bell_length_fraction: float = 0.8  #: Eq. 17
 
 
-def _spheroid_cap_area(R, h):
-    """Surface of a half ellipsoid of revolution (equatorial radius R, depth h <= R)."""
-    R = np.asarray(R, float)
-    h = np.asarray(h, float)
-    e2 = np.clip(1.0 - (h / R) ** 2, 0.0, 1.0)
-    e = np.sqrt(e2)
-    # oblate spheroid total area /2; the e -> 0 limit is the hemisphere 2 pi R^2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        oblate = np.pi * R**2 + np.pi * h**2 / (2.0 * e) * np.log((1.0 + e) / (1.0 - e))
-    return np.where(e > 1e-6, oblate, 2.0 * np.pi * R**2)
+class StructureParams(NamedTuple):
+    """:class:`StructureSettings` and the propellant numbers of Eqs. 11-20 as plain
+    scalars, the form the compiled mass budget takes (SI units)."""
+
+    rho_fu: float
+    rho_ox: float
+    R_gas: float
+    T_tank: float
+    insulated_tank: bool
+    catalytic_bed: bool
+    chamber_rho: float
+    chamber_sigma: float
+    tank_rho: float
+    tank_sigma: float
+    bed_rho: float
+    bed_sigma: float
+    safety_factor: float
+    injector_thickness: float
+    sliver_fraction: float
+    oxidizer_contingency: float
+    contingency_fraction: float
+    ullage_fraction: float
+    dome_depth_ratio: float
+    insulation_kg_m2: float
+    shroud_coeff: float
+    shroud_exp: float
+    bed_capacity: float
+    bed_length_per_flow: float
+    ancillary_fraction: float
+    tan_convergent: float  #: tan of the convergent half-angle
+    tan_divergent: float  #: tan of the conical divergent half-angle
+    bell_length_fraction: float
+
+
+def structure_params(prop: Propellant, s: StructureSettings = StructureSettings()) -> StructureParams:
+    return StructureParams(
+        float(prop.rho_fu), float(prop.rho_ox), float(prop.R_gas), float(prop.T_tank), bool(prop.insulated_tank),
+        bool(prop.catalytic_bed), s.chamber.rho, s.chamber.sigma, s.tank.rho, s.tank.sigma, s.bed.rho, s.bed.sigma,
+        s.safety_factor, s.injector_thickness, s.sliver_fraction, s.oxidizer_contingency, s.contingency_fraction,
+        s.ullage_fraction, s.dome_depth_ratio, s.insulation_kg_m2, s.shroud_coeff, s.shroud_exp, s.bed_capacity,
+        s.bed_length_per_flow, s.ancillary_fraction, math.tan(s.convergent_half_angle),
+        math.tan(s.conical_divergent_half_angle), s.bell_length_fraction)
+
+
+#: Table 6 columns, in the row order of the kernel's structure block
+MASS_FIELDS = ("m_ox", "m_fu", "m_c", "m_tk", "m_ins", "m_noz", "m_feed", "m_cont", "m_bed", "m_sh", "m_anc", "m_s",
+               "m_prop", "k_s", "L_tot", "D_tot")
+#: every length/diameter/thickness/volume kept in ``StructureResult.dims``
+DIM_FIELDS = ("D_c", "D_e", "D_t0", "L_c", "L_g", "D_p0", "D_p_end", "delta_c", "L_conv", "L_div", "L_noz", "D_tk",
+              "h_dome", "L_tk_cyl", "delta_tk", "V_tank", "V_ox", "V_fu", "D_bed", "L_bed", "delta_bed", "V_bed",
+              "L_anc", "S_sh", "S_tank", "m_ox_loaded", "p_tk_max", "p_h_max")
+STRUCTURE_FIELDS = MASS_FIELDS + DIM_FIELDS
+(S_M_OX, S_M_FU, S_M_C, S_M_TK, S_M_INS, S_M_NOZ, S_M_FEED, S_M_CONT, S_M_BED, S_M_SH, S_M_ANC, S_M_S, S_M_PROP, S_K_S,
+ S_L_TOT, S_D_TOT, S_D_C, S_D_E, S_D_T0, S_L_C, S_L_G, S_D_P0, S_D_P_END, S_DELTA_C, S_L_CONV, S_L_DIV, S_L_NOZ, S_D_TK,
+ S_H_DOME, S_L_TK_CYL, S_DELTA_TK, S_V_TANK, S_V_OX, S_V_FU, S_D_BED, S_L_BED, S_DELTA_BED, S_V_BED, S_L_ANC, S_S_SH,
+ S_S_TANK, S_M_OX_LOADED, S_P_TK_MAX, S_P_H_MAX) = range(len(STRUCTURE_FIELDS))
 
 
 @dataclass
@@ -83,81 +136,146 @@ class StructureResult:
     dims: dict = field(default_factory=dict)  #: every length/diameter/thickness (N,) arrays
 
 
-def size(prop: Propellant, *, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max,
-         mdot_ox_max, settings: StructureSettings = StructureSettings()) -> StructureResult:
-    """Mass budget and dimensions (Eqs. 11-20) for N designs ((N,) arrays, SI)."""
-    s = settings
-    m_fu = prop.rho_fu * L_g * 0.25 * np.pi * (D_p_end**2 - D_p0**2)
+
+
+@njit
+def spheroid_cap_area(R, h):
+    """Surface of a half ellipsoid of revolution (equatorial radius R, depth h <= R)."""
+    e = math.sqrt(clip_nan(1.0 - (h / R) ** 2, 0.0, 1.0))
+    if e > 1e-6:  # oblate spheroid total area / 2
+        return math.pi * R * R + math.pi * h * h / (2.0 * e) * math.log((1.0 + e) / (1.0 - e))
+    return 2.0 * math.pi * R * R  # the e -> 0 limit: the hemisphere
+
+
+@njit
+def mass_budget(out, i, sp, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max, mdot_ox_max):
+    """Mass budget and dimensions of design ``i`` (Eqs. 11-20) into ``out[:, i]``
+    (rows :data:`STRUCTURE_FIELDS`); ``sp`` is a :class:`StructureParams`."""
+    m_fu = sp.rho_fu * L_g * 0.25 * math.pi * (D_p_end * D_p_end - D_p0 * D_p0)
     m_ox = m_ox_burned
     m_prop = m_ox + m_fu
     # Case (grain outer) diameter: fuel burned plus 3 % sliver (Sec. 2.1)
-    D_c = np.sqrt(D_p0**2 + (1.0 + s.sliver_fraction) * (D_p_end**2 - D_p0**2))
-    D_e = D_t0 * np.sqrt(eps_0)
+    D_c = math.sqrt(D_p0 * D_p0 + (1.0 + sp.sliver_fraction) * (D_p_end * D_p_end - D_p0 * D_p0))
+    D_e = D_t0 * math.sqrt(eps_0)
     L_c = L_g
     # Eqs. 11-12: case with injector plate, Mariotte thickness at the maximum head pressure
-    ch = s.chamber
-    delta_c = s.safety_factor * p_h_max * D_c / (2.0 * ch.sigma)
-    m_c = s.injector_thickness * ch.rho * np.pi * (0.5 * D_c) ** 2 + ch.rho * np.pi * D_c * L_c * delta_c
+    delta_c = sp.safety_factor * p_h_max * D_c / (2.0 * sp.chamber_sigma)
+    m_c = (sp.injector_thickness * sp.chamber_rho * math.pi * (0.5 * D_c) ** 2
+           + sp.chamber_rho * math.pi * D_c * L_c * delta_c)
     # Tank: oxidizer with 3 % contingency (Eq. 13) plus the pressurant taken from it (Eq. 20).
     # **inferred**: at the end of the burn the pressurant fills the whole tank at p_tk, so
     # V in Eq. 20 is the tank volume, which itself stores the pressurant as liquid:
     # m_gas = k (m_ox_loaded + m_gas), k = p_tk / (rho_ox (1 - ullage) R T), solved exactly.
-    m_ox_loaded = (1.0 + s.oxidizer_contingency) * m_ox
-    k = p_tk_max / (prop.rho_ox * (1.0 - s.ullage_fraction) * prop.R_gas * prop.T_tank)
+    m_ox_loaded = (1.0 + sp.oxidizer_contingency) * m_ox
+    k = p_tk_max / (sp.rho_ox * (1.0 - sp.ullage_fraction) * sp.R_gas * sp.T_tank)
     m_gas = m_ox_loaded * k / (1.0 - k)
-    V_liquid = (m_ox_loaded + m_gas) / prop.rho_ox
-    V_tank = V_liquid / (1.0 - s.ullage_fraction)
+    V_liquid = (m_ox_loaded + m_gas) / sp.rho_ox
+    V_tank = V_liquid / (1.0 - sp.ullage_fraction)
     # Tank diameter = stage diameter D_c; a volume too small for the two domes gets a
     # smaller, cylinder-free tank (domes only) instead of a negative cylinder.
-    q = s.dome_depth_ratio
-    dome_vol_coeff = 2.0 * (2.0 / 3.0) * np.pi * 0.25 * q  # V_domes = coeff * D^3
-    D_min_fit = (V_tank / dome_vol_coeff) ** (1.0 / 3.0)
-    D_tk = np.minimum(D_c, D_min_fit)
+    q = sp.dome_depth_ratio
+    dome_vol_coeff = 2.0 * (2.0 / 3.0) * math.pi * 0.25 * q  # V_domes = coeff * D^3
+    D_tk = min_nan(D_c, (V_tank / dome_vol_coeff) ** (1.0 / 3.0))
     h_dome = q * D_tk
-    L_tk_cyl = np.maximum((V_tank - dome_vol_coeff * D_tk**3) / (0.25 * np.pi * D_tk**2), 0.0)
-    tk = s.tank
-    delta_tk = s.safety_factor * p_tk_max * D_tk / (2.0 * tk.sigma)
-    S_cyl = np.pi * D_tk * L_tk_cyl
-    S_domes = 2.0 * _spheroid_cap_area(0.5 * D_tk, h_dome)
-    m_shell = tk.rho * (S_cyl + S_domes) * delta_tk
+    L_tk_cyl = max_nan((V_tank - dome_vol_coeff * D_tk ** 3) / (0.25 * math.pi * D_tk * D_tk), 0.0)
+    delta_tk = sp.safety_factor * p_tk_max * D_tk / (2.0 * sp.tank_sigma)
+    S_cyl = math.pi * D_tk * L_tk_cyl
+    S_domes = 2.0 * spheroid_cap_area(0.5 * D_tk, h_dome)
+    m_shell = sp.tank_rho * (S_cyl + S_domes) * delta_tk
     # Eq. 14: insulation on the lateral (cylindrical) surface (**inferred** S_l, docs/motor.md)
-    m_ins = s.insulation_kg_m2 * S_cyl if prop.insulated_tank else np.zeros_like(S_cyl)
+    m_ins = sp.insulation_kg_m2 * S_cyl if sp.insulated_tank else 0.0
     m_tk = m_shell + m_ins
     # Eq. 15: shrouds cover the domes: a cylindrical band of the dome depths (fits Table 6 LOX)
-    S_sh = np.pi * D_tk * 2.0 * h_dome
-    m_sh = s.shroud_coeff * S_sh**s.shroud_exp
+    S_sh = math.pi * D_tk * 2.0 * h_dome
+    m_sh = sp.shroud_coeff * S_sh ** sp.shroud_exp
     # Eq. 16 with m_prop including the 3 % contingency (fits Table 6 m_noz)
-    m_noz = 125.0 * ((1.0 + s.contingency_fraction) * m_prop / 5400.0) ** (2.0 / 3.0) * (eps_0 / 10.0) ** 0.25
+    m_noz = (NOZZLE_REF_MASS_KG * ((1.0 + sp.contingency_fraction) * m_prop / NOZZLE_REF_PROPELLANT_KG) ** (2.0 / 3.0)
+             * (eps_0 / NOZZLE_REF_EPS) ** 0.25)
     # Eq. 17
-    L_conv = (D_c - D_t0) / (2.0 * math.tan(s.convergent_half_angle))
-    L_div = s.bell_length_fraction * (D_e - D_t0) / (2.0 * math.tan(s.conical_divergent_half_angle))
+    L_conv = (D_c - D_t0) / (2.0 * sp.tan_convergent)
+    L_div = sp.bell_length_fraction * (D_e - D_t0) / (2.0 * sp.tan_divergent)
     # Eqs. 18-19: catalytic bed (H2O2), sized for the largest oxidizer flow, at tank pressure
-    if prop.catalytic_bed:
-        V_bed = mdot_ox_max / s.bed_capacity
-        L_bed = s.bed_length_per_flow * mdot_ox_max
-        D_bed = np.sqrt(4.0 * V_bed / (np.pi * L_bed))
-        delta_bed = s.safety_factor * p_tk_max * D_bed / (2.0 * s.bed.sigma)
-        m_bed = s.bed.rho * L_bed * 0.25 * np.pi * ((D_bed + delta_bed) ** 2 - D_bed**2)
+    if sp.catalytic_bed:
+        V_bed = mdot_ox_max / sp.bed_capacity
+        L_bed = sp.bed_length_per_flow * mdot_ox_max
+        D_bed = math.sqrt(4.0 * V_bed / (math.pi * L_bed))
+        delta_bed = sp.safety_factor * p_tk_max * D_bed / (2.0 * sp.bed_sigma)
+        m_bed = sp.bed_rho * L_bed * 0.25 * math.pi * ((D_bed + delta_bed) ** 2 - D_bed * D_bed)
     else:
-        V_bed = L_bed = D_bed = delta_bed = m_bed = np.zeros_like(D_c)
+        V_bed = L_bed = D_bed = delta_bed = m_bed = 0.0
     m_feed = m_gas
-    m_cont = s.contingency_fraction * m_prop
+    m_cont = sp.contingency_fraction * m_prop
     m_without_anc = m_c + m_tk + m_noz + m_feed + m_cont + m_bed + m_sh
-    m_s = m_without_anc / (1.0 - s.ancillary_fraction)  # m_anc = 10 % of m_s itself (inferred)
-    m_anc = m_s - m_without_anc
-    k_s = m_s / (m_prop + m_s)
+    m_s = m_without_anc / (1.0 - sp.ancillary_fraction)  # m_anc = 10 % of m_s itself (inferred)
     L_rest = L_div + L_conv + L_c + L_bed + L_tk_cyl + 2.0 * h_dome
-    L_tot = L_rest / (1.0 - s.ancillary_fraction)
-    D_tot = np.maximum(D_c, D_tk)
-    dims = dict(
-        D_c=D_c, D_e=D_e, D_t0=D_t0, L_c=L_c, L_g=L_g, D_p0=D_p0, D_p_end=D_p_end, delta_c=delta_c,
-        L_conv=L_conv, L_div=L_div, L_noz=L_conv + L_div, D_tk=D_tk, h_dome=h_dome, L_tk_cyl=L_tk_cyl,
-        delta_tk=delta_tk, V_tank=V_tank, V_ox=V_liquid, V_fu=(1.0 + s.sliver_fraction) * m_fu / prop.rho_fu,
-        D_bed=D_bed, L_bed=L_bed, delta_bed=delta_bed, V_bed=V_bed, L_anc=L_tot - L_rest,
-        S_sh=S_sh, S_tank=S_cyl + S_domes, m_ox_loaded=m_ox_loaded, p_tk_max=p_tk_max, p_h_max=p_h_max,
-    )
-    return StructureResult(
-        m_ox=m_ox, m_fu=m_fu, m_c=m_c, m_tk=m_tk, m_ins=m_ins, m_noz=m_noz, m_feed=m_feed, m_cont=m_cont,
-        m_bed=m_bed, m_sh=m_sh, m_anc=m_anc, m_s=m_s, m_prop=m_prop, k_s=k_s, L_tot=L_tot, D_tot=D_tot,
-        dims=dims,
-    )
+    L_tot = L_rest / (1.0 - sp.ancillary_fraction)
+    out[S_M_OX, i] = m_ox
+    out[S_M_FU, i] = m_fu
+    out[S_M_C, i] = m_c
+    out[S_M_TK, i] = m_tk
+    out[S_M_INS, i] = m_ins
+    out[S_M_NOZ, i] = m_noz
+    out[S_M_FEED, i] = m_feed
+    out[S_M_CONT, i] = m_cont
+    out[S_M_BED, i] = m_bed
+    out[S_M_SH, i] = m_sh
+    out[S_M_ANC, i] = m_s - m_without_anc
+    out[S_M_S, i] = m_s
+    out[S_M_PROP, i] = m_prop
+    out[S_K_S, i] = m_s / (m_prop + m_s)
+    out[S_L_TOT, i] = L_tot
+    out[S_D_TOT, i] = max_nan(D_c, D_tk)
+    out[S_D_C, i] = D_c
+    out[S_D_E, i] = D_e
+    out[S_D_T0, i] = D_t0
+    out[S_L_C, i] = L_c
+    out[S_L_G, i] = L_g
+    out[S_D_P0, i] = D_p0
+    out[S_D_P_END, i] = D_p_end
+    out[S_DELTA_C, i] = delta_c
+    out[S_L_CONV, i] = L_conv
+    out[S_L_DIV, i] = L_div
+    out[S_L_NOZ, i] = L_conv + L_div
+    out[S_D_TK, i] = D_tk
+    out[S_H_DOME, i] = h_dome
+    out[S_L_TK_CYL, i] = L_tk_cyl
+    out[S_DELTA_TK, i] = delta_tk
+    out[S_V_TANK, i] = V_tank
+    out[S_V_OX, i] = V_liquid
+    out[S_V_FU, i] = (1.0 + sp.sliver_fraction) * m_fu / sp.rho_fu
+    out[S_D_BED, i] = D_bed
+    out[S_L_BED, i] = L_bed
+    out[S_DELTA_BED, i] = delta_bed
+    out[S_V_BED, i] = V_bed
+    out[S_L_ANC, i] = L_tot - L_rest
+    out[S_S_SH, i] = S_sh
+    out[S_S_TANK, i] = S_cyl + S_domes
+    out[S_M_OX_LOADED, i] = m_ox_loaded
+    out[S_P_TK_MAX, i] = p_tk_max
+    out[S_P_H_MAX, i] = p_h_max
+
+
+def structure_result(out: np.ndarray) -> StructureResult:
+    """:class:`StructureResult` viewing the rows of a (len(STRUCTURE_FIELDS), N) block."""
+    masses = {name: out[k] for k, name in enumerate(MASS_FIELDS)}
+    dims = {name: out[len(MASS_FIELDS) + k] for k, name in enumerate(DIM_FIELDS)}
+    return StructureResult(**masses, dims=dims)
+
+
+@njit
+def _size_loop(sp, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max, mdot_ox_max, out):
+    for i in range(L_g.shape[0]):
+        mass_budget(out, i, sp, L_g[i], D_p0[i], D_t0[i], eps_0[i], D_p_end[i], m_ox_burned[i], p_h_max[i],
+                    p_tk_max[i], mdot_ox_max[i])
+
+
+def size(prop: Propellant, *, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max,
+         mdot_ox_max, settings: StructureSettings = StructureSettings()) -> StructureResult:
+    """Mass budget and dimensions (Eqs. 11-20) for N designs ((N,) arrays, SI), by the
+    compiled :func:`mass_budget` the batch kernel also uses."""
+    args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (
+        L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max, mdot_ox_max)))
+    args = [np.ascontiguousarray(np.atleast_1d(a)) for a in args]
+    out = np.empty((len(STRUCTURE_FIELDS), args[0].shape[0]))
+    _size_loop(structure_params(prop, settings), *args, out)
+    return structure_result(out)
