@@ -39,3 +39,12 @@ def asset_path(*parts: str) -> Path:
     """Path of a shipped data file, e.g. ``asset_path("cea_lox-wax.npz")`` or
     ``asset_path("propellants", "lox-wax.toml")`` (inside :data:`ASSETS_DIR`)."""
     return ASSETS_DIR.joinpath(*parts)
+
+
+def set_threads(n):
+    """Threads the compiled batch kernels use from now on (1 .. all cores; ``None``:
+    the default, ``LUNAR_ASCENT_THREADS`` or every core). ``model.threads.threads(n)`` is
+    the context-manager form; see :mod:`model.threads`."""
+    from .threads import set_threads as _set
+
+    _set(n)

@@ -37,6 +37,7 @@ N = 10^4 (the optimiser) run the same code.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -96,6 +97,8 @@ EROSION_EXP_D = 1.84
 EROSION_P_EXP = (1.0365, -0.2641, 0.0535)  #: e0, e1, e2
 EROSION_D_REF = 0.025  #: [m]
 EROSION_D_EXP = 0.2
+#: s_dot0 of the propellant is read in mm/s and scaled by this reference (s_dot0 / 0.0001)
+EROSION_S_DOT_REF_MM_S = 1.0e-4
 #: tank pressure / head pressure at first ignition comes from the propellant; the first
 #: lookup of an ignition starts from this chamber pressure [Pa]
 IGNITION_PC_GUESS = 5.0 * BAR
@@ -158,7 +161,7 @@ class MotorParams(NamedTuple):
     n: float  #: mass-flux exponent of Eq. 3
     rho_fu: float  #: [kg/m^3]
     of_st: float
-    s_fac: float  #: Eq. 10 prefactor s_dot0 / 1e-4 (s_dot0 in mm/s)
+    s_fac: float  #: Eq. 10 prefactor s_dot0 / EROSION_S_DOT_REF_MM_S
     tank_pressure_factor: float
     eta_cstar: float
     eta_cf: float
@@ -173,7 +176,8 @@ class MotorParams(NamedTuple):
 
 
 def motor_params(prop: Propellant, s: BallisticsSettings = BallisticsSettings(), payload: float = 500.0) -> MotorParams:
-    return MotorParams(float(prop.n), float(prop.rho_fu), float(prop.of_st), float(prop.s_dot0_mm_s) / 1.0e-4,
+    return MotorParams(float(prop.n), float(prop.rho_fu), float(prop.of_st),
+                       float(prop.s_dot0_mm_s) / EROSION_S_DOT_REF_MM_S,
                        float(prop.tank_pressure_factor), float(s.eta_cstar), float(s.eta_cf), int(s.steps_burn1),
                        int(s.steps_burn2), int(s.secant_iterations), int(s.ignition_iterations), int(s.mach_iterations),
                        float(s.grid_stretch_max), float(payload), G0)
@@ -222,31 +226,72 @@ N_GEO = 9
 
 
 # ----------------------------------------------------------------------------------------
-# Operating point (Eqs. 1-7), lanes 0..nl-1 of a block. ``tab`` is CEATable.kernel_args().
+# Operating point (Eqs. 1-7), lanes 0..nl-1 of a block. ``tab`` is :func:`kernel_table`.
 # ----------------------------------------------------------------------------------------
+class KernelTable(NamedTuple):
+    """The dense CEA table (:class:`model.propellants.CEATable`, uniform in ln p_c and
+    ln O/F) as the kernel reads it: bounds also as logarithms, and the three surfaces
+    interleaved per node, (c*, gamma, Gamma^2, 0), so that a bilinear lookup touches two
+    or four cache lines instead of six."""
+
+    lnp0: float
+    inv_hp: float
+    lnof0: float
+    inv_hof: float
+    n_p: int
+    n_of: int
+    p_min: float
+    p_max: float
+    of_min: float
+    of_max: float
+    ln_p_min: float
+    ln_p_max: float
+    ln_of_min: float
+    ln_of_max: float
+    nodes: np.ndarray  #: (n_p * n_of, 4)
+
+
+_KERNEL_TABLES: "weakref.WeakKeyDictionary[CEATable, KernelTable]" = weakref.WeakKeyDictionary()
+
+
+def kernel_table(table: CEATable) -> KernelTable:
+    """:class:`KernelTable` of ``table`` (built once per table object)."""
+    kt = _KERNEL_TABLES.get(table)
+    if kt is None:
+        lnp0, ihp, lnof0, ihof, n_p, n_of, pmin, pmax, ofmin, ofmax, fc, fg, fG2 = table.kernel_args()
+        nodes = np.zeros((fc.shape[0], 4))
+        nodes[:, 0], nodes[:, 1], nodes[:, 2] = fc, fg, fG2
+        kt = KernelTable(float(lnp0), float(ihp), float(lnof0), float(ihof), int(n_p), int(n_of), float(pmin),
+                         float(pmax), float(ofmin), float(ofmax), math.log(pmin), math.log(pmax), math.log(ofmin),
+                         math.log(ofmax), nodes)
+        _KERNEL_TABLES[table] = kt
+    return kt
+
+
 @njit(inline="always")
 def lookup_ln(lnp, lnof, tab):
-    """(c*_CEA, gamma, Gamma^2) at ln p_c, ln O/F: bilinear on the dense table
-    (uniform in ln p_c and ln O/F, :class:`model.propellants.CEATable`), clamped."""
-    lnp0, ihp, lnof0, ihof, nP, nOF, pmin, pmax, ofmin, ofmax, fc, fg, fG2 = tab
-    u = (min(max(lnp, math.log(pmin)), math.log(pmax)) - lnp0) * ihp
-    v = (min(max(lnof, math.log(ofmin)), math.log(ofmax)) - lnof0) * ihof
+    """(c*_CEA, gamma, Gamma^2) at ln p_c, ln O/F: bilinear on the dense table, clamped."""
+    u = (min(max(lnp, tab.ln_p_min), tab.ln_p_max) - tab.lnp0) * tab.inv_hp
+    v = (min(max(lnof, tab.ln_of_min), tab.ln_of_max) - tab.lnof0) * tab.inv_hof
     if not (u == u):  # NaN: read the first cell; the caller flags the design
         u = 0.0
     if not (v == v):
         v = 0.0
-    i = min(int(u), nP - 2)
-    j = min(int(v), nOF - 2)
+    i = min(int(u), tab.n_p - 2)
+    j = min(int(v), tab.n_of - 2)
     fu = u - i
     fv = v - j
-    k = i * nOF + j
-    lo = fc[k] + fv * (fc[k + 1] - fc[k])
-    cs = lo + fu * (fc[k + nOF] + fv * (fc[k + nOF + 1] - fc[k + nOF]) - lo)
-    lo = fg[k] + fv * (fg[k + 1] - fg[k])
-    g = lo + fu * (fg[k + nOF] + fv * (fg[k + nOF + 1] - fg[k + nOF]) - lo)
-    lo = fG2[k] + fv * (fG2[k + 1] - fG2[k])
-    G2 = lo + fu * (fG2[k + nOF] + fv * (fG2[k + nOF + 1] - fG2[k + nOF]) - lo)
-    return cs, g, G2
+    r0 = i * tab.n_of + j
+    r1 = r0 + tab.n_of
+    f = tab.nodes
+    return (_bilinear(f, r0, r1, 0, fu, fv), _bilinear(f, r0, r1, 1, fu, fv), _bilinear(f, r0, r1, 2, fu, fv))
+
+
+@njit(inline="always")
+def _bilinear(f, r0, r1, m, fu, fv):
+    """Surface m at fractions (fu, fv) of the cell with corner rows r0 (p_c lower) and r1."""
+    lo = f[r0, m] + fv * (f[r0 + 1, m] - f[r0, m])
+    return lo + fu * (f[r1, m] + fv * (f[r1 + 1, m] - f[r1, m]) - lo)
 
 
 @njit
@@ -386,8 +431,10 @@ def time_integral_row(values, t, T, c, K):
     """Integral over one burn of node values (K+1,) on the grid t(u) (:func:`grid_time`):
     Simpson's rule in u of values * dt/du, dt/du = ln(1+c) (t + T/c) (= T uniform)."""
     s = 0.0
+    stretched = c > 1e-12
+    ln1c = math.log1p(c) if stretched else 0.0
     for k in range(K + 1):
-        jac = math.log1p(c) * (t[k] + T / c) if c > 1e-12 else T
+        jac = ln1c * (t[k] + T / c) if stretched else T
         s += values[k] * jac * simpson_weight(k, K)
     return s / (K if K % 2 else 3.0 * K)
 
@@ -511,8 +558,7 @@ def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, ma
 
 @njit(inline="always")
 def _inside(p, of, tab):
-    pmin, pmax, ofmin, ofmax = tab[6], tab[7], tab[8], tab[9]
-    return p >= pmin and p <= pmax and of >= ofmin and of <= ofmax
+    return p >= tab.p_min and p <= tab.p_max and of >= tab.of_min and of <= tab.of_max
 
 
 _FINITE_FIELDS = (H_THRUST, H_MDOT_OX, H_MDOT_FU, H_P_C, H_D_P, H_D_T)
@@ -761,9 +807,9 @@ class MotorConstants:
         self.k_fu = np.ascontiguousarray(prop.rho_fu * L_g * np.pi * a * MM, dtype=float)  # mdot_fu = k_fu D_p G^n
         self.a_m = np.ascontiguousarray(a * MM, dtype=float)  # r_dot [m/s] = a_m G^n
         self.A_e = np.ascontiguousarray(0.25 * np.pi * D_e**2, dtype=float)
-        self.s_fac = prop.s_dot0_mm_s / 1.0e-4  # Eq. 10 prefactor (s_dot0 in mm/s)
+        self.s_fac = prop.s_dot0_mm_s / EROSION_S_DOT_REF_MM_S  # Eq. 10 prefactor
         self.of_st = float(prop.of_st)
-        self.tab = table.kernel_args()
+        self.tab = kernel_table(table)
 
     def fuel_flow(self, m_ox, D_p):
         """Eqs. 3-4: mdot_fu [kg/s] for arrays of mdot_ox [kg/s] and D_p [m]."""

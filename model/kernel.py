@@ -23,7 +23,8 @@ import functools
 import types
 
 from .ballistics import (H_THRUST, HISTORY_FIELDS, M_DURATION1, M_DURATION2, M_M0_FLIGHT, M_STRETCH1, M_STRETCH2,
-                         MOTOR_FIELDS, BallisticsSettings, MotorParams, motor_columns, motor_lanes, motor_params)
+                         MOTOR_FIELDS, BallisticsSettings, KernelTable, MotorParams, kernel_table, motor_columns,
+                         motor_lanes, motor_params)
 from .jit import LANES, njit
 from .kernel_flight import FLIGHT_FIELDS, RECORD_FIELDS, FlightParams, flight_columns, flight_lanes, flight_params
 from .mission import DEFAULT_MISSION
@@ -108,7 +109,7 @@ def run(x: np.ndarray, oob: np.ndarray, prop: Propellant, table: CEATable,
     flight_out = np.empty((len(FLIGHT_FIELDS), N if do_flight else 0))
     rec, rec_n = record if record is not None else _NO_RECORD
     _launch(N, True, do_flight, x, np.ascontiguousarray(oob, dtype=np.bool_), motor_params(prop, bs, payload),
-            table.kernel_args(), structure_params(prop, structure_settings), H1, T1, MD1, H2, T2, MD2, motor_out,
+            kernel_table(table), structure_params(prop, structure_settings), H1, T1, MD1, H2, T2, MD2, motor_out,
             struct_out, xf, flight if do_flight else _stand_ins()["flight"], flight_out, rec, rec_n, record is not None)
     return KernelOutput(H1=H1, T1=T1, MD1=MD1, H2=H2, T2=T2, MD2=MD2, motor=motor_out, structure=struct_out,
                         flight=flight_out if do_flight else None,
@@ -158,6 +159,6 @@ def _stand_ins() -> dict:
     return {
         "flight": flight_params(DEFAULT_MISSION, steps),
         "motor": MotorParams(0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3, 3, 0, 0, 0, 0.0, 0.0, 1.0),
-        "table": (0.0, 1.0, 0.0, 1.0, 2, 2, 1.0, 2.0, 1.0, 2.0, np.zeros(4), np.zeros(4), np.zeros(4)),
+        "table": KernelTable(0.0, 1.0, 0.0, 1.0, 2, 2, 1.0, 2.0, 1.0, 2.0, 0.0, 0.7, 0.0, 0.7, np.zeros((4, 4))),
         "structure": structure_params(get_propellant("lox-wax")),
     }

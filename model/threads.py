@@ -78,5 +78,8 @@ def launch(n_designs: int, lanes: int, serial, parallel, *args):
     k = get_threads()
     if k > 1 and n_designs > lanes:
         nb.set_num_threads(k)  # numba's setting is per calling thread
-        return parallel(*args)
+        # blocks are handed out one at a time: a thread that the (shared) machine
+        # deschedules does not hold back the others at the end of the region
+        with nb.parallel_chunksize(1):
+            return parallel(*args)
     return serial(*args)
