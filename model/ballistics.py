@@ -46,6 +46,7 @@ import numpy as np
 from .constants import BAR, G0, MM
 from .design import DESIGN_SPACE
 from .jit import max_nan, min_nan, njit
+from .lanemath import exp_lanes, log_lanes
 from .nozzle import exit_mach_scalar, mach_newton_step, pressure_ratio_scalar, thrust_coefficient_scalar
 from .propellants import CEATable, Propellant
 from .structures import S_L_TOT, S_M_PROP, S_M_S, S_D_C, S_D_E, mass_budget
@@ -219,8 +220,8 @@ J0_LIMIT = 0.5
 
 # Rows of the operating-point block op[., lane] and the stage-geometry block geo[., lane].
 (OP_M_OX, OP_LN_M, OP_LN_G, OP_GN, OP_M_FU, OP_OF, OP_LN_OF, OP_CS, OP_GAM, OP_P_C, OP_P_H, OP_LN_P, OP_M0,
- OP_R0) = range(14)
-N_OP = 14
+ OP_R0, OP_TMP) = range(15)
+N_OP = 15
 GEO_D_P, GEO_LN_D_P, GEO_D_T, GEO_LN_D_T, GEO_LN_AP, GEO_K_D, GEO_LN_K_D, GEO_INV_AT, GEO_J2 = range(9)
 N_GEO = 9
 
@@ -301,24 +302,24 @@ def stage_geometry(nl, geo, D_p, ln_D_p, D_t, ln_k_fu, k_fu):
         geo[GEO_D_P, l] = D_p[l]
         geo[GEO_LN_D_P, l] = ln_D_p[l]
         geo[GEO_D_T, l] = D_t[l]
-        geo[GEO_LN_D_T, l] = math.log(D_t[l])
         geo[GEO_LN_AP, l] = _LN_QUARTER_PI + 2.0 * ln_D_p[l]
         geo[GEO_K_D, l] = k_fu[l] * D_p[l]
         geo[GEO_LN_K_D, l] = ln_k_fu[l] + ln_D_p[l]
         geo[GEO_INV_AT, l] = 1.0 / (0.25 * math.pi * D_t[l] * D_t[l])
         r = D_t[l] / D_p[l]
         geo[GEO_J2, l] = r * r * r * r
+    log_lanes(nl, D_t, geo[GEO_LN_D_T])
 
 
 @njit
 def fuel_flow_lanes(nl, op, geo, n):
     """Eqs. 3-4 at the oxidizer flow op[OP_M_OX]: ln G, G^n, mdot_fu, O/F and ln O/F."""
-    for l in range(nl):
-        op[OP_LN_M, l] = math.log(op[OP_M_OX, l])
+    log_lanes(nl, op[OP_M_OX], op[OP_LN_M])
     for l in range(nl):
         lnG = op[OP_LN_M, l] - geo[GEO_LN_AP, l]
         op[OP_LN_G, l] = lnG
-        op[OP_GN, l] = math.exp(n * lnG)
+        op[OP_TMP, l] = n * lnG
+    exp_lanes(nl, op[OP_TMP], op[OP_GN])
     for l in range(nl):
         m_fu = geo[GEO_K_D, l] * op[OP_GN, l]
         op[OP_M_FU, l] = m_fu
@@ -338,8 +339,7 @@ def chamber_lanes(nl, op, geo, eta_c, tab):
         op[OP_GAM, l] = gam
         op[OP_P_C, l] = p_c
         op[OP_P_H, l] = p_c * (1.0 + 0.5 * G2 * geo[GEO_J2, l])
-    for l in range(nl):
-        op[OP_LN_P, l] = math.log(op[OP_P_C, l])
+    log_lanes(nl, op[OP_P_C], op[OP_LN_P])
 
 
 @njit
@@ -386,14 +386,24 @@ def ignite_lanes(nl, op, geo, iters, n, eta_c, tab):
 
 
 @njit
-def erosion_rate_ln(ln_D_t, of, ln_of, ln_p_c, of_st, ln_of_st, s_fac):
-    """Throat erosion rate, Eq. 10 [m/s], from ln D_t, ln(O/F) and ln p_c (one exp)."""
+def erosion_exponent(ln_D_t, of, ln_of, ln_p_c, of_st, ln_of_st):
+    """ln of the throat erosion rate of Eq. 10 in mm/s over s_fac, from ln D_t, ln(O/F)
+    and ln p_c: the powers of the correlation as one sum of logarithms."""
     phi = of / of_st
     ln_phi = ln_of - ln_of_st
     e0, e1, e2 = EROSION_P_EXP
-    expo = (_LN_EROSION + EROSION_PHI_EXP * ln_phi + EROSION_EXP_B / phi + EROSION_EXP_D
+    return (_LN_EROSION + EROSION_PHI_EXP * ln_phi + EROSION_EXP_B / phi + EROSION_EXP_D
             + (e2 * phi * phi + e1 * phi + e0) * (ln_p_c - _LN_BAR) + EROSION_D_EXP * (_LN_D_REF - ln_D_t))
-    return s_fac * math.exp(expo) * MM
+
+
+@njit(inline="always")
+def erosion_rate_lanes(nl, op, geo, of_st, ln_of_st, s_fac, expo, out):
+    """Throat erosion rate, Eq. 10 [m/s], at the operating point op of every lane."""
+    for l in range(nl):
+        expo[l] = erosion_exponent(geo[GEO_LN_D_T, l], op[OP_OF, l], op[OP_LN_OF, l], op[OP_LN_P, l], of_st, ln_of_st)
+    exp_lanes(nl, expo, out)
+    for l in range(nl):
+        out[l] = s_fac * out[l] * MM
 
 
 @njit(inline="always")
@@ -467,6 +477,9 @@ def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, ma
     lnDp_s = np.empty(B)
     Dt_s = np.empty(B)
     w_s = np.empty(B)
+    expo = np.empty(B)
+    erosion = np.empty(B)
+    ln_w = np.empty(B)
     D_p = np.empty(B)
     ln_D_p = np.empty(B)
     for l in range(nl):
@@ -495,13 +508,14 @@ def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, ma
                 for l in range(nl):
                     w_s[l] = w[l] + frac * h[l] * dw[st - 1, l]
                     Dt_s[l] = D_t[l] + frac * h[l] * dDt[st - 1, l]
+                log_lanes(nl, w_s, lnDp_s)
                 for l in range(nl):
-                    lnDp_s[l] = math.log(w_s[l]) * inv_q
-                for l in range(nl):
-                    Dp_s[l] = math.exp(lnDp_s[l])
+                    lnDp_s[l] *= inv_q
+                exp_lanes(nl, lnDp_s, Dp_s)
             stage_geometry(nl, geo, Dp_s, lnDp_s, Dt_s, ln_k_fu, k_fu)
             secant_lanes(nl, op, geo, p_tk, Z, mp.ignition_iterations if (k == 0 and st == 0) else mp.secant_iterations,
                          n, mp.eta_cstar, tab)
+            erosion_rate_lanes(nl, op, geo, mp.of_st, ln_of_st, mp.s_fac, expo, erosion)
             for l in range(nl):
                 m_ox = op[OP_M_OX, l]
                 p_c = op[OP_P_C, l]
@@ -514,8 +528,7 @@ def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, ma
                 ranges[3, l] = max(ranges[3, l], of)
                 r_dot = a_m[l] * op[OP_GN, l]
                 dw[st, l] = q * (w_s[l] / Dp_s[l]) * (2.0 * r_dot)  # d(D_p^q)/dt = q D_p^(q-1) 2 r_dot
-                dDt[st, l] = 2.0 * erosion_rate_ln(geo[GEO_LN_D_T, l], of, op[OP_LN_OF, l], op[OP_LN_P, l], mp.of_st,
-                                                   ln_of_st, mp.s_fac)
+                dDt[st, l] = 2.0 * erosion[l]
                 dm[st, l] = m_ox
             if st == 0:  # node value: record the history
                 for l in range(nl):
@@ -550,10 +563,13 @@ def burn_lanes(nl, i0, K, D_p0, D_t0, T, c, p_tk, Z, k_fu, ln_k_fu, a_m, A_e, ma
             for l in range(nl):
                 c6 = h[l] / 6.0
                 w[l] = w[l] + c6 * (dw[0, l] + 2.0 * dw[1, l] + 2.0 * dw[2, l] + dw[3, l])
-                ln_D_p[l] = math.log(w[l]) * inv_q
-                D_p[l] = math.exp(ln_D_p[l])
+
                 D_t[l] = D_t[l] + c6 * (dDt[0, l] + 2.0 * dDt[1, l] + 2.0 * dDt[2, l] + dDt[3, l])
                 m_burn[l] = m_burn[l] + c6 * (dm[0, l] + 2.0 * dm[1, l] + 2.0 * dm[2, l] + dm[3, l])
+            log_lanes(nl, w, ln_w)
+            for l in range(nl):
+                ln_D_p[l] = ln_w[l] * inv_q
+            exp_lanes(nl, ln_D_p, D_p)
 
 
 @njit(inline="always")
@@ -786,7 +802,15 @@ def _operating_point_one(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, e
 
 @njit
 def _erosion_one(D_t, of, p_c, of_st, s_fac):
-    return erosion_rate_ln(math.log(D_t), of, math.log(of), math.log(p_c), of_st, math.log(of_st), s_fac)
+    op = np.empty((N_OP, 1))
+    geo = np.empty((N_GEO, 1))
+    geo[GEO_LN_D_T, 0] = math.log(D_t)
+    op[OP_OF, 0] = of
+    op[OP_LN_OF, 0] = math.log(of)
+    op[OP_LN_P, 0] = math.log(p_c)
+    out = np.empty(1)
+    erosion_rate_lanes(1, op, geo, of_st, math.log(of_st), s_fac, np.empty(1), out)
+    return out[0]
 
 
 @njit

@@ -25,6 +25,7 @@ import numpy as np
 from . import kepler
 from .design import DESIGN_SPACE
 from .jit import clip_nan, max_nan, min_nan, njit
+from .lanemath import log1p_lanes
 from .mission import Mission
 
 # State rows of the (NSTATE, lanes) RK4 state: position, velocity, mass, and the three
@@ -81,21 +82,26 @@ def _interp_weights(u, K):
     return a, -p1 * p2 * p3 / 6.0, p * p2 * p3 / 2.0, -p * p1 * p3 / 2.0, p * p1 * p2 / 6.0
 
 
-@njit
-def sample_burn(Fk, Mk, l, K, T, c, inv_log, s):
-    """Thrust [N] and mass flow [kg/s] of lane ``l`` at time ``s`` since ignition, from the
-    node values Fk[l, :], Mk[l, :] on the grid t(u) = T ((1+c)^u - 1)/c, u = k/K
-    (model.ballistics.grid_time): cubic Lagrange in u, where the motor's power-law start
-    transient is smooth. Times outside [0, T] are clamped."""
-    frac = s / T
-    u = (math.log1p(c * frac) * inv_log if inv_log > 0.0 else frac) * K
-    u = clip_nan(u, 0.0, float(K))
-    if not math.isfinite(u):
-        u = 0.0
-    a, w0, w1, w2, w3 = _interp_weights(u, K)
-    F = w0 * Fk[l, a] + w1 * Fk[l, a + 1] + w2 * Fk[l, a + 2] + w3 * Fk[l, a + 3]
-    md = w0 * Mk[l, a] + w1 * Mk[l, a + 1] + w2 * Mk[l, a + 2] + w3 * Mk[l, a + 3]
-    return F, md
+@njit(inline="always")
+def sample_lanes(nl, Fb, Mb, K, Tb, cb, ilb, ts, outF, outM, work):
+    """Thrust [N] and mass flow [kg/s] of every lane l < nl at its time ts[l] since
+    ignition, from the node values Fb[l, :], Mb[l, :] on the grid t(u) = T ((1+c)^u - 1)/c,
+    u = k/K (model.ballistics.grid_time; ilb = 1/ln(1+c), 0 for a uniform grid): cubic
+    Lagrange in u, where the motor's power-law start transient is smooth. Times outside
+    [0, T] are clamped. ``work`` is (3, lanes) scratch."""
+    arg, l1p, tmp = work[0], work[1], work[2]
+    for l in range(nl):
+        arg[l] = cb[l] * (ts[l] / Tb[l])
+    log1p_lanes(nl, arg, l1p, tmp)
+    for l in range(nl):
+        frac = ts[l] / Tb[l]
+        u = (l1p[l] * ilb[l] if ilb[l] > 0.0 else frac) * K
+        u = clip_nan(u, 0.0, float(K))
+        if not math.isfinite(u):
+            u = 0.0
+        a, w0, w1, w2, w3 = _interp_weights(u, K)
+        outF[l] = w0 * Fb[l, a] + w1 * Fb[l, a + 1] + w2 * Fb[l, a + 2] + w3 * Fb[l, a + 3]
+        outM[l] = w0 * Mb[l, a] + w1 * Mb[l, a + 1] + w2 * Mb[l, a + 2] + w3 * Mb[l, a + 3]
 
 
 @njit
@@ -106,11 +112,14 @@ def inverse_log_stretch(c):
 
 @njit
 def _sample_loop(F, M, T, c, s, outF, outM):
+    N = F.shape[0]
     K = F.shape[1] - 1
-    for i in range(F.shape[0]):
-        il = inverse_log_stretch(c[i])
-        for m in range(s.shape[0]):
-            outF[m, i], outM[m, i] = sample_burn(F, M, i, K, T[i], c[i], il, s[m, i])
+    il = np.empty(N)
+    for i in range(N):
+        il[i] = inverse_log_stretch(c[i])
+    work = np.empty((3, N))
+    for m in range(s.shape[0]):
+        sample_lanes(N, F, M, K, T, c, il, s[m], outF[m], outM[m], work)
 
 
 def sample_profile(thrust, mdot, duration, stretch, s):
@@ -272,14 +281,11 @@ def direction(phase, t, g, l, fp):
 
 
 @njit
-def _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, out):
+def _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, out, work):
     """Thrust, mass flow and direction of every lane at its time ts[lane] into out[S_*, lane]."""
+    sample_lanes(nl, Fb, Mb, K, Tb, cb, ilb, ts, out[S_F], out[S_MD], work)
     for l in range(nl):
-        t = ts[l]
-        F, md = sample_burn(Fb, Mb, l, K, Tb[l], cb[l], ilb[l], t)
-        d0, d1, d2 = direction(phase, t, g, l, fp)
-        out[S_F, l] = F
-        out[S_MD, l] = md
+        d0, d1, d2 = direction(phase, ts[l], g, l, fp)
         out[S_D0, l] = d0
         out[S_D1, l] = d1
         out[S_D2, l] = d2
@@ -316,10 +322,10 @@ def rk4_phase(nl, ctl, tn, y, Fb, Mb, K, Tb, cb, ilb, g, fp, trk, rec, rec_n, t_
     phase, n = ctl[CTL_PHASE], ctl[CTL_STEPS]
     tvc, skip_first_r, rec_on = ctl[CTL_TVC] != 0, ctl[CTL_SKIP_FIRST_R] != 0, ctl[CTL_RECORD] != 0
     kind = _kind(phase)
-    k1, k2, k3, k4, cur, mid, nxt, h, ts = work
+    k1, k2, k3, k4, cur, mid, nxt, h, ts, sw = work
     for l in range(nl):
         ts[l] = tn[l, 0]
-    _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, cur)
+    _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, cur, sw)
     for j in range(n + 1):
         # node j: stage 1 and the tracker
         for l in range(nl):
@@ -342,10 +348,10 @@ def rk4_phase(nl, ctl, tn, y, Fb, Mb, K, Tb, cb, ilb, g, fp, trk, rec, rec_n, t_
             break
         for l in range(nl):
             ts[l] = 0.5 * (tn[l, j] + tn[l, j + 1])
-        _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, mid)
+        _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, mid, sw)
         for l in range(nl):
             ts[l] = tn[l, j + 1]
-        _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, nxt)
+        _sample_lanes(nl, phase, ts, Fb, Mb, K, Tb, cb, ilb, g, fp, nxt, sw)
         for l in range(nl):
             h[l] = tn[l, j + 1] - tn[l, j]
         _stage(nl, kind, y, y, k1, 0.5, h, mid, k2, mu)
@@ -388,8 +394,7 @@ def vertical_rise(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, re
     """
     nv = fp.vertical
     for l in range(nl):
-        F_ign, _ = sample_burn(Fb, Mb, l, K, Tb[l], cb[l], ilb[l], 0.0)
-        a0 = F_ign / g[G_M0, l] - fp.mu / fp.R ** 2
+        a0 = Fb[l, 0] / g[G_M0, l] - fp.mu / fp.R ** 2  # thrust at ignition: the first node
         if not (a0 > 0.0):
             _flag(reason, l, FLIGHT_NO_LIFTOFF)
         t_guess = clip_nan(math.sqrt(2.0 * g[G_H_LO, l] / (a0 if a0 > 0.0 else 1.0)), MIN_PHASE_S, g[G_T_1, l])
@@ -424,10 +429,12 @@ def vertical_rise(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, re
         t_LO = g[G_T_LO, 0]
         while rec_n[0] > 0 and rec[rec_n[0] - 1, REC_T] >= t_LO:
             rec_n[0] -= 1
-        F, md = sample_burn(Fb, Mb, 0, K, Tb[0], cb[0], ilb[0], t_LO)
-        d = rhs(_kind(ctl[CTL_PHASE]), y[0, 0], y[1, 0], y[2, 0], y[3, 0], y[4, 0], y[5, 0], y[6, 0], F, md, fp.up_x,
-                fp.up_y, fp.up_z, fp.mu)
-        _record_row(rec, rec_n, t_LO, y, d[11], 1.0, F, PHASE_VERTICAL)
+        smp, ts, sw = work[4], work[8], work[9]
+        ts[0] = t_LO
+        _sample_lanes(1, ctl[CTL_PHASE], ts, Fb, Mb, K, Tb, cb, ilb, g, fp, smp, sw)
+        d = rhs(_kind(ctl[CTL_PHASE]), y[0, 0], y[1, 0], y[2, 0], y[3, 0], y[4, 0], y[5, 0], y[6, 0], smp[S_F, 0],
+                smp[S_MD, 0], smp[S_D0, 0], smp[S_D1, 0], smp[S_D2, 0], fp.mu)
+        _record_row(rec, rec_n, t_LO, y, d[11], 1.0, smp[S_F, 0], PHASE_VERTICAL)
 
 
 @njit(inline="always")
@@ -611,7 +618,7 @@ def flight_lanes(i0, nl, B, x, cols, F1, MD1, dur1, c1, F2, MD2, dur2, c2, m0, f
     tau = np.empty(n_max)
     ang = np.empty(n_max)
     work = (np.empty((_NSTATE, B)), np.empty((_NSTATE, B)), np.empty((_NSTATE, B)), np.empty((_NSTATE, B)),
-            np.empty((5, B)), np.empty((5, B)), np.empty((5, B)), np.empty(B), np.empty(B))
+            np.empty((5, B)), np.empty((5, B)), np.empty((5, B)), np.empty(B), np.empty(B), np.empty((3, B)))
     ctl = np.zeros(N_CTL, dtype=np.int64)
     v_i = math.sqrt(fp.v0_x ** 2 + fp.v0_y ** 2 + fp.v0_z ** 2)
     # ---- input validity; rows that fail fly stand-ins and get the pad fill ----------------

@@ -70,7 +70,7 @@ class BurnProfile:
     mdot : (N, K+1) total mass flow [kg/s] at the same times.  K >= 3.
     stretch : (N,) geometric grid parameter c >= 0 (None: all 0): t(u) = T ((1+c)^u - 1)/c,
     uniform in time for c = 0 (see :func:`model.ballistics.grid_times`).  Interpolation
-    is cubic in u (:func:`model.kernel_flight.sample_burn`), in which the motor's
+    is cubic in u (:func:`model.kernel_flight.sample_lanes`), in which the motor's
     power-law start transient is smooth.
     """
 
@@ -106,7 +106,7 @@ class BurnProfile:
 
     def sample_t(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Thrust [N] and mass flow [kg/s] at times ``s`` (M, N) since ignition, (M, N) each
-        (:func:`model.kernel_flight.sample_burn`, as the flight uses them)."""
+        (:func:`model.kernel_flight.sample_lanes`, as the flight uses them)."""
         return sample_profile(self.thrust, self.mdot, self.duration, self.stretch, s)
 
     def sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
