@@ -109,7 +109,7 @@ def _exp_ok(v):
     return v > EXP_ARG_MIN and v < EXP_ARG_MAX
 
 
-@njit(inline="always")
+@njit
 def log_lanes(nl, x, out):
     """out[l] = ln x[l] for l < nl (``out`` must not be ``x``)."""
     bad = 0
@@ -124,7 +124,7 @@ def log_lanes(nl, x, out):
                 out[l] = math.log(x[l])
 
 
-@njit(inline="always")
+@njit
 def exp_lanes(nl, x, out):
     """out[l] = exp(x[l]) for l < nl (``out`` must not be ``x``)."""
     bad = 0
@@ -139,7 +139,7 @@ def exp_lanes(nl, x, out):
                 out[l] = math.exp(x[l])
 
 
-@njit(inline="always")
+@njit
 def log1p_lanes(nl, x, out, tmp):
     """out[l] = ln(1 + x[l]) for l < nl, x > -1: ln(u) x / (u - 1) with u = 1 + x, which
     cancels the rounding of u (Goldberg 1991, Theorem 4); x itself where u == 1.

@@ -132,3 +132,44 @@ def test_thread_settings(monkeypatch):
         assert th.get_threads() == 1
     finally:
         model.set_threads(None)
+
+
+def test_lane_math_within_one_ulp_of_the_c_library():
+    """model/lanemath.py (fdlibm log/exp in vectorisable form) against NumPy, including the
+    special values that fall back to the C library."""
+    import numba as nb
+
+    from model.lanemath import exp_lanes, log1p_lanes, log_lanes
+
+    @nb.njit
+    def apply(kind, x, out):
+        tmp = np.empty(LANES)
+        for s in range(0, x.shape[0], LANES):
+            nl = min(LANES, x.shape[0] - s)
+            if kind == 0:
+                log_lanes(nl, x[s:s + nl], out[s:s + nl])
+            elif kind == 1:
+                exp_lanes(nl, x[s:s + nl], out[s:s + nl])
+            else:
+                log1p_lanes(nl, x[s:s + nl], out[s:s + nl], tmp)
+
+    rng = np.random.default_rng(7)
+    specials = np.array([0.0, -1.0, np.inf, -np.inf, np.nan, 5e-320, 1.0, 709.5, -745.0])
+    cases = (
+        (0, np.log, np.concatenate([np.exp(rng.uniform(-700, 700, 200_000)), rng.uniform(0.5, 2.0, 100_000),
+                                    1 + rng.uniform(-1e-6, 1e-6, 50_000), specials]), 1.0),
+        (1, np.exp, np.concatenate([rng.uniform(-700, 700, 200_000), rng.uniform(-1, 1, 100_000),
+                                    rng.uniform(-1e-8, 1e-8, 50_000), specials]), 1.0),
+        (2, np.log1p, np.concatenate([np.expm1(rng.uniform(-30, 30, 200_000)), rng.uniform(-1e-9, 1e-9, 50_000),
+                                      rng.uniform(0.0, 25.0, 100_000)]), 2.0),
+    )
+    for kind, ref_fn, x, max_ulp in cases:
+        out = np.empty_like(x)
+        apply(kind, x, out)
+        with np.errstate(all="ignore"):
+            ref = ref_fn(x)
+        same = (out == ref) | (np.isnan(out) & np.isnan(ref))
+        fin = np.isfinite(ref) & ~same
+        ulp = np.abs(out[fin] - ref[fin]) / np.spacing(np.abs(ref[fin]))
+        assert ulp.size == 0 or ulp.max() <= max_ulp, (ref_fn.__name__, ulp.max())
+        assert np.array_equal(np.isnan(out), np.isnan(ref)) and np.array_equal(np.isinf(out), np.isinf(ref))
