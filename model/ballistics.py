@@ -41,6 +41,7 @@ import weakref
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 
 from .constants import BAR, G0, MM
@@ -249,9 +250,11 @@ class KernelTable(NamedTuple):
     ln_p_max: float
     ln_of_min: float
     ln_of_max: float
-    nodes: np.ndarray  #: (n_p * n_of, 4)
+    nodes: np.ndarray  #: (n_p * n_of * NODE_WIDTH,) flat: node k holds entries NODE_WIDTH k .. + 2
 
 
+#: doubles per table node: c*, gamma, Gamma^2 and a pad to 32 bytes (two nodes per cache line)
+NODE_WIDTH = 4
 _KERNEL_TABLES: "weakref.WeakKeyDictionary[CEATable, KernelTable]" = weakref.WeakKeyDictionary()
 
 
@@ -260,8 +263,9 @@ def kernel_table(table: CEATable) -> KernelTable:
     kt = _KERNEL_TABLES.get(table)
     if kt is None:
         lnp0, ihp, lnof0, ihof, n_p, n_of, pmin, pmax, ofmin, ofmax, fc, fg, fG2 = table.kernel_args()
-        nodes = np.zeros((fc.shape[0], 4))
+        nodes = np.zeros((fc.shape[0], NODE_WIDTH))
         nodes[:, 0], nodes[:, 1], nodes[:, 2] = fc, fg, fG2
+        nodes = nodes.ravel()
         kt = KernelTable(float(lnp0), float(ihp), float(lnof0), float(ihof), int(n_p), int(n_of), float(pmin),
                          float(pmax), float(ofmin), float(ofmax), math.log(pmin), math.log(pmax), math.log(ofmin),
                          math.log(ofmax), nodes)
@@ -282,17 +286,22 @@ def lookup_ln(lnp, lnof, tab):
     j = min(int(v), tab.n_of - 2)
     fu = u - i
     fv = v - j
-    r0 = i * tab.n_of + j
-    r1 = r0 + tab.n_of
+    # unsigned offsets into the flat node array: no negative-index wrap-around code
+    r0 = nb.uint64(NODE_WIDTH * (i * tab.n_of + j))
+    r1 = r0 + nb.uint64(NODE_WIDTH * tab.n_of)
     f = tab.nodes
     return (_bilinear(f, r0, r1, 0, fu, fv), _bilinear(f, r0, r1, 1, fu, fv), _bilinear(f, r0, r1, 2, fu, fv))
 
 
 @njit(inline="always")
 def _bilinear(f, r0, r1, m, fu, fv):
-    """Surface m at fractions (fu, fv) of the cell with corner rows r0 (p_c lower) and r1."""
-    lo = f[r0, m] + fv * (f[r0 + 1, m] - f[r0, m])
-    return lo + fu * (f[r1, m] + fv * (f[r1 + 1, m] - f[r1, m]) - lo)
+    """Surface m at fractions (fu, fv) of the cell whose corner nodes start at r0 (lower
+    p_c) and r1 in the flat node array."""
+    a = r0 + nb.uint64(m)  # all unsigned: uint64 + int64 would promote to float
+    b = r1 + nb.uint64(m)
+    nxt = nb.uint64(NODE_WIDTH)
+    lo = f[a] + fv * (f[a + nxt] - f[a])
+    return lo + fu * (f[b] + fv * (f[b + nxt] - f[b]) - lo)
 
 
 @njit

@@ -159,6 +159,6 @@ def _stand_ins() -> dict:
     return {
         "flight": flight_params(DEFAULT_MISSION, steps),
         "motor": MotorParams(0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3, 3, 0, 0, 0, 0.0, 0.0, 1.0),
-        "table": KernelTable(0.0, 1.0, 0.0, 1.0, 2, 2, 1.0, 2.0, 1.0, 2.0, 0.0, 0.7, 0.0, 0.7, np.zeros((4, 4))),
+        "table": KernelTable(0.0, 1.0, 0.0, 1.0, 2, 2, 1.0, 2.0, 1.0, 2.0, 0.0, 0.7, 0.0, 0.7, np.zeros(16)),
         "structure": structure_params(get_propellant("lox-wax")),
     }

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 
 from . import kepler
@@ -100,8 +101,12 @@ def sample_lanes(nl, Fb, Mb, K, Tb, cb, ilb, ts, outF, outM, work):
         if not math.isfinite(u):
             u = 0.0
         a, w0, w1, w2, w3 = _interp_weights(u, K)
-        outF[l] = w0 * Fb[l, a] + w1 * Fb[l, a + 1] + w2 * Fb[l, a + 2] + w3 * Fb[l, a + 3]
-        outM[l] = w0 * Mb[l, a] + w1 * Mb[l, a + 1] + w2 * Mb[l, a + 2] + w3 * Mb[l, a + 3]
+        # unsigned stencil indices: no negative-index wrap-around code (uint64 + int64
+        # would promote to float, hence the unsigned constants)
+        a0 = nb.uint64(a)
+        a1, a2, a3 = a0 + nb.uint64(1), a0 + nb.uint64(2), a0 + nb.uint64(3)
+        outF[l] = w0 * Fb[l, a0] + w1 * Fb[l, a1] + w2 * Fb[l, a2] + w3 * Fb[l, a3]
+        outM[l] = w0 * Mb[l, a0] + w1 * Mb[l, a1] + w2 * Mb[l, a2] + w3 * Mb[l, a3]
 
 
 @njit
