@@ -15,7 +15,6 @@ RK4 steps of the flight (332 right-hand sides).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import time
@@ -27,6 +26,7 @@ from model import ballistics as bl
 from model.design import DESIGN_SPACE
 from model.evaluate import evaluate
 from model.jit import LANES
+from model.jsonio import dumps
 from model.motor import evaluate_motor
 from model.propellants import get_propellant, load_table
 from model.threads import threads
@@ -140,7 +140,7 @@ def main() -> None:
     out["load_avg_1min_start"] = load0
     out["load_avg_1min_end"] = os.getloadavg()[0]
     if a.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out, indent=2))
     else:
         for key, v in out.items():
             print(f"{key:<32}{v:>10.2f}")
