@@ -785,25 +785,27 @@ def grid_times(duration, stretch, K):
 
 
 @njit
-def _ignite_one(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
+def _one_lane(m_ox, D_p, D_t, pc_guess, k_fu):
+    """Operating-point and geometry blocks of a single lane (the scalar entry points)."""
     op = np.empty((N_OP, 1))
     geo = np.empty((N_GEO, 1))
     stage_geometry(1, geo, np.array([D_p]), np.array([math.log(D_p)]), np.array([D_t]),
                    np.array([math.log(k_fu)]), np.array([k_fu]))
     op[OP_M_OX, 0] = m_ox
     op[OP_LN_P, 0] = math.log(pc_guess)
+    return op, geo
+
+
+@njit
+def _ignite_one(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
+    op, geo = _one_lane(m_ox, D_p, D_t, pc_guess, k_fu)
     ignite_lanes(1, op, geo, iters, n, eta_c, tab)
     return op[OP_P_C, 0], op[OP_P_H, 0], op[OP_GAM, 0]
 
 
 @njit
 def _operating_point_one(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, eta_c, tab):
-    op = np.empty((N_OP, 1))
-    geo = np.empty((N_GEO, 1))
-    stage_geometry(1, geo, np.array([D_p]), np.array([math.log(D_p)]), np.array([D_t]),
-                   np.array([math.log(k_fu)]), np.array([k_fu]))
-    op[OP_M_OX, 0] = m_guess
-    op[OP_LN_P, 0] = math.log(pc_guess)
+    op, geo = _one_lane(m_guess, D_p, D_t, pc_guess, k_fu)
     secant_lanes(1, op, geo, np.array([p_tk]), np.array([Z]), iters, n, eta_c, tab)
     return (op[OP_M_OX, 0], op[OP_M_FU, 0], op[OP_OF, 0], op[OP_CS, 0], op[OP_GAM, 0], op[OP_P_C, 0], op[OP_P_H, 0],
             op[OP_GN, 0], p_tk - op[OP_P_H, 0] < 0.0)
