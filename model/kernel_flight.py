@@ -83,7 +83,7 @@ def _interp_weights(u, K):
     return a, -p1 * p2 * p3 / 6.0, p * p2 * p3 / 2.0, -p * p1 * p3 / 2.0, p * p1 * p2 / 6.0
 
 
-@njit(inline="always")
+@njit
 def sample_lanes(nl, Fb, Mb, K, Tb, cb, ilb, ts, outF, outM, work):
     """Thrust [N] and mass flow [kg/s] of every lane l < nl at its time ts[l] since
     ignition, from the node values Fb[l, :], Mb[l, :] on the grid t(u) = T ((1+c)^u - 1)/c,
@@ -264,7 +264,7 @@ def rhs(kind, x, y, z, vx, vy, vz, m, F, mdot, d0, d1, d2, mu):
     return vx, vy, vz, ax_, ay_, az_, -mdot, aT, aT * (cosa - 1.0), gm * rv * inv_s, r, a_x, cosa
 
 
-@njit(inline="always")
+@njit
 def direction(phase, t, g, l, fp):
     """Thrust direction of lane ``l`` at time ``t``: the unit vector (fixed phases) or
     (sin, cos, 0) of the RTN elevation (BLT, insertion)."""
