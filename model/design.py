@@ -18,6 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .mission import DEFAULT_MISSION as _PAPER_MISSION, Mission
 from .propellants import PROPELLANTS, get_propellant, reopen_propellant
 
 
@@ -78,15 +79,20 @@ class DesignSpace:
     def variable(self, name: str) -> Variable:
         return self.variables[self.index(name)]
 
-    def bounds(self, propellant: str) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, propellant: str, mission: Mission | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds (16,) for ``propellant`` (a registered name or a file
         path): Table 3, with `a` from the propellant file ([regression] a_min, a_max;
-        Sec. 2.1 for the paper's pairs)."""
+        Sec. 2.1 for the paper's pairs), and, for a ``mission`` whose insertion radius
+        needs a longer coast than the paper's, t_co's upper bound scaled
+        (:func:`coast_upper_bound`; the paper's mission keeps Table 3 exactly)."""
         prop = get_propellant(propellant)
         lo = np.array([v.lower for v in self.variables])
         hi = np.array([v.upper for v in self.variables])
         ia = self.index("a")
         lo[ia], hi[ia] = prop.a_bounds
+        if mission is not None:
+            it = self.index("t_co")
+            hi[it] = coast_upper_bound(mission, hi[it])
         return lo, hi
 
     def column(self, x: np.ndarray, name: str) -> np.ndarray:
@@ -112,6 +118,16 @@ class DesignSpace:
 
 
 DESIGN_SPACE = DesignSpace()
+
+
+def coast_upper_bound(mission: Mission, table3_upper: float) -> float:
+    """Upper bound of the coast time t_co [s] for ``mission`` (docs/missions.md, "Design
+    space"): Table 3's 4000 s is 1.18 times the half period of the surface-to-100 km
+    transfer ellipse (3,390 s), the coast of an impulsive ascent to the paper's orbit. A
+    higher insertion radius keeps that ratio: upper = 4000 s x T_half(mission) /
+    T_half(paper), never below Table 3's (a 1,600 km circular orbit: 6,766 s)."""
+    scaled = table3_upper * (mission.transfer_half_period() / _PAPER_MISSION.transfer_half_period())
+    return float(max(table3_upper, scaled))
 
 
 @dataclass(frozen=True)

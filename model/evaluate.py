@@ -27,9 +27,10 @@ FLIGHT_OFFSET = 10
 
 class Reason(IntEnum):
     """Outcome of one design. 0 = feasible (reaches the orbit within every tolerance
-    and respects the 5 g limit). 1-8: the motor cannot work (:class:`MotorReason`);
-    11-18: the flight cannot be completed (:class:`FlightReason` + 10); 30-31: it
-    flies but misses the orbit or the acceleration limit."""
+    and respects the mission's limits). 1-8: the motor cannot work (:class:`MotorReason`);
+    11-18: the flight cannot be completed (:class:`FlightReason` + 10); 30-33: it
+    flies but misses the orbit, the acceleration limit, the terrain clearance or the
+    TVC-angle limit (the last two only where the mission sets them)."""
 
     FEASIBLE = 0
     OUT_OF_BOUNDS = MotorReason.OUT_OF_BOUNDS
@@ -50,8 +51,11 @@ class Reason(IntEnum):
     FLIGHT_NONFINITE = FLIGHT_OFFSET + FlightReason.NON_FINITE
     MISSES_ORBIT = 30
     ACCELERATION_LIMIT = 31
+    CLEARANCE = 32
+    TVC_LIMIT = 33
 
 
+#: One text per reason; ``{...}`` fields are filled from the mission (:func:`reason_text`).
 REASON_TEXT = {
     Reason.FEASIBLE: "reaches the target orbit within every tolerance",
     **{Reason(int(k)): v for k, v in MOTOR_REASON_TEXT.items() if k != MotorReason.OK},
@@ -63,13 +67,18 @@ REASON_TEXT = {
     Reason.HIT_SURFACE_POWERED: "the vehicle hits the lunar surface during a burn",
     Reason.HIT_SURFACE_COAST: "the coast arc passes below the lunar surface",
     Reason.FLIGHT_NONFINITE: "a non-finite number appeared in the trajectory",
-    Reason.MISSES_ORBIT: "flies, but misses the target orbit (altitude, speed or flight-path tolerance)",
-    Reason.ACCELERATION_LIMIT: "reaches the orbit but exceeds the 5 g axial acceleration limit",
+    Reason.MISSES_ORBIT: "flies, but misses the target orbit (altitude, speed{inclination} or flight-path tolerance)",
+    Reason.ACCELERATION_LIMIT: "reaches the orbit but exceeds the {a_x_limit_g:g} g axial acceleration limit",
+    Reason.CLEARANCE: "reaches the orbit but flies below the {min_altitude:g} m terrain clearance after the pitch-over",
+    Reason.TVC_LIMIT: "reaches the orbit but exceeds the {tvc_limit_deg:g} deg TVC-angle limit",
 }
 
 
-def reason_text(code: int) -> str:
-    return REASON_TEXT[Reason(int(code))]
+def reason_text(code: int, mission: Mission = DEFAULT_MISSION) -> str:
+    """The words of a :class:`Reason`, with the mission's limits in them."""
+    return REASON_TEXT[Reason(int(code))].format(
+        a_x_limit_g=mission.a_x_limit_g, min_altitude=mission.min_altitude or 0.0,
+        tvc_limit_deg=mission.tvc_limit_deg or 0.0, inclination="" if mission.planar else ", inclination")
 
 
 @dataclass
@@ -112,10 +121,12 @@ class Evaluation:
             "h_f": float(f.h_f[i]), "fpa_f_deg": float(np.degrees(f.fpa_f[i])),
             "periapsis_alt": float(f.periapsis_alt[i]), "apoapsis_alt": float(f.apoapsis_alt[i]),
             "inclination_deg": float(np.degrees(f.inclination[i])), "t_LO": float(f.t_LO[i]),
+            "target_periapsis_alt": self.mission.h_periapsis_target,
+            "target_apoapsis_alt": self.mission.h_apoapsis_target, "ideal_dv": self.mission.ideal_dv(),
             "m_f_flight": float(f.m_f[i]),
             "meets_tolerances": bool(self.meets_tolerances[i]), "a_x_ok": bool(self.a_x_ok[i]),
             "feasible": bool(self.feasible[i]), "reason": Reason(int(self.reason[i])).name,
-            "reason_text": reason_text(self.reason[i]),
+            "reason_text": reason_text(self.reason[i], self.mission),
             "design": Design.from_array(self.x[i], self.propellant).to_dict(),
         })
         return rep
@@ -189,12 +200,16 @@ class AscentProblem:
         self.pair = get_propellant(propellant)
         self.propellant = self.pair.name
         self.mission = mission
-        self.lower, self.upper = DESIGN_SPACE.bounds(propellant)
+        self.lower, self.upper = DESIGN_SPACE.bounds(propellant, mission)
         self.names = DESIGN_SPACE.names
         self.infeasible_cost = mission.infeasible_cost
 
     def __repr__(self):
         return f"AscentProblem({self.propellant!r}, mission={'default' if self.mission == DEFAULT_MISSION else 'custom'})"
+
+    def identity(self) -> dict:
+        """What a checkpoint records of the problem (resume refuses another one)."""
+        return {"propellant": self.propellant, "mission": self.mission.to_dict()}
 
     def environment(self) -> dict:
         """Can this process evaluate the problem (a Dask worker's check,

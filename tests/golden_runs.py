@@ -11,6 +11,8 @@ then regenerate them with the one command
     python tests/golden_runs.py
 
 and commit the new files together with the change, saying why in the commit message.
+``python tests/golden_runs.py --changes`` only lists how the current results differ from
+the stored ones (e.g. that a change only added keys and left every value bitwise equal).
 """
 from __future__ import annotations
 
@@ -54,7 +56,34 @@ def run_case(name: str, out_dir: Path) -> dict:
     return strip_timings(json.loads((out / "result.json").read_text()))
 
 
+def changes(a, b, path: str = "") -> tuple[list[str], list[str]]:
+    """(added or removed keys, changed values) between two JSON values."""
+    keys, values = [], []
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys += [f"{path}/{k}" for k in sorted(set(a) ^ set(b))]
+        for k in sorted(set(a) & set(b)):
+            ks, vs = changes(a[k], b[k], f"{path}/{k}")
+            keys += ks
+            values += vs
+    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            ks, vs = changes(x, y, f"{path}[{i}]")
+            keys += ks
+            values += vs
+    elif a != b:
+        values.append(f"{path}: {b!r} -> {a!r}")
+    return keys, values
+
+
 def main() -> int:
+    if "--changes" in sys.argv[1:]:
+        with tempfile.TemporaryDirectory() as tmp:
+            for name in CASES:
+                keys, values = changes(run_case(name, Path(tmp)), json.loads((GOLDEN_DIR / f"{name}.json").read_text()))
+                print(f"{name}: {len(keys)} keys added or removed, {len(values)} values changed")
+                for line in sorted({k.split("[")[0] for k in keys}) + values[:20]:
+                    print(f"  {line}")
+        return 0
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for name in CASES:

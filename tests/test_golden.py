@@ -9,26 +9,15 @@ import json
 
 import pytest
 
-from golden_runs import CASES, GOLDEN_DIR, REGENERATE, run_case
-
-
-def _diff(a, b, path="") -> list[str]:
-    """Paths where two JSON values differ (first few), for a readable failure."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = [f"{path}/{k}: only in one" for k in sorted(set(a) ^ set(b))]
-        for k in sorted(set(a) & set(b)):
-            out += _diff(a[k], b[k], f"{path}/{k}")
-        return out
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _diff(x, y, f"{path}[{i}]")]
-    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+from golden_runs import CASES, GOLDEN_DIR, REGENERATE, changes, run_case
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_result_json_is_bitwise_the_golden_one(name, tmp_path):
     golden = json.loads((GOLDEN_DIR / f"{name}.json").read_text())
     got = run_case(name, tmp_path)
-    diff = _diff(got, golden)
+    keys, values = changes(got, golden)
+    diff = [f"{k}: only in one" for k in keys] + values
     assert not diff, (
         f"result.json of golden case {name} differs from tests/data/golden/{name}.json at "
         f"{len(diff)} place(s), e.g. {diff[:5]}. A refactoring must not change it. If the "

@@ -135,7 +135,7 @@ def test_inclined_launch_stays_in_launch_plane():
     """Launch at 30 deg latitude, azimuth east: the flight stays in the plane of r0 and
     east; the final orbit is inclined by the latitude.  theta_PO = 90 deg exercises the
     vertical-thrust limit of the BLT start (tan theta_blt,i -> large)."""
-    mission = dataclasses.replace(DEFAULT_MISSION, launch_latitude_deg=30.0)
+    mission = dataclasses.replace(DEFAULT_MISSION, launch_latitude_deg=30.0, inclination_target_deg=30.0)
     x = design_row(**{**PAPER, "theta_PO_deg": 90.0})[None]
     L = [laws(207.0, 4.0)]
     res = fly_rows(x, L, mission=mission)
