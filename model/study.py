@@ -38,6 +38,7 @@ __all__ = [
     "RESULT_FORMAT",
     "RunTask",
     "check_propellant",
+    "checkpoint_mission",
     "convergence",
     "default_iterations",
     "default_options",
@@ -86,6 +87,17 @@ def check_propellant(propellant: str) -> str:
         raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)} "
                          "or the path of a propellant .toml file")
     return resolve_propellant(propellant).name
+
+
+def checkpoint_mission(path: str | os.PathLike) -> Mission | None:
+    """The mission a checkpoint was written for (its problem identity), or None for a
+    checkpoint of an older version that does not record it."""
+    from .optim.checkpoint import read_header
+
+    identity = read_header(path).get("problem")
+    if isinstance(identity, Mapping) and "mission" in identity:
+        return Mission.from_dict(identity["mission"])
+    return None
 
 
 def _finite(v):

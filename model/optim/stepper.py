@@ -36,6 +36,35 @@ def check_count(name: str, value, minimum: int) -> int:
     return int(value)
 
 
+def problem_identity(problem) -> Any:
+    """The problem's ``identity()`` (plain JSON data, :class:`model.optim.types.Problem`), or None."""
+    fn = getattr(problem, "identity", None)
+    return fn() if callable(fn) else None
+
+
+def _differences(saved, given, path: str = "") -> list[str]:
+    """'path: saved -> given' where two JSON values differ."""
+    if isinstance(saved, Mapping) and isinstance(given, Mapping):
+        out = []
+        for k in list(saved) + [k for k in given if k not in saved]:
+            out += _differences(saved.get(k), given.get(k), f"{path}.{k}" if path else str(k))
+        return out
+    return [] if saved == given else [f"{path}: {saved!r} -> {given!r}"]
+
+
+def check_identity(path, saved, given) -> None:
+    """Refuse to resume a checkpoint written for another problem (ValueError naming the
+    fields that differ). A checkpoint without an identity (older files) is not checked."""
+    if saved is None or given is None:
+        return
+    diff = _differences(saved, given)
+    if diff:
+        shown = "; ".join(diff[:6]) + (f"; and {len(diff) - 6} more" if len(diff) > 6 else "")
+        raise ValueError(f"checkpoint {str(path)!r} was written for another problem; it cannot be resumed with "
+                         f"this one (checkpoint -> now: {shown}). Resume with the checkpoint's settings "
+                         "(e.g. its mission, recorded in its result.json / session) or start a new run")
+
+
 class OptionsMixin:
     """``to_dict`` / ``from_dict`` for the optimisers' frozen option dataclasses; an unknown
     field is a ValueError naming it and the known ones."""
@@ -208,12 +237,16 @@ class SteppingOptimizer:
         meta, arrays = self._checkpoint_state()
         meta = dict(seed=self.seed, options=self.options.to_dict(), d=self.d, lower=self.lower.tolist(),
                     upper=self.upper.tolist(), **meta)
+        identity = problem_identity(self.problem)
+        if identity is not None:
+            meta["problem"] = identity
         return write_checkpoint(path, self.ALGORITHM, meta, arrays)
 
     @classmethod
     def from_checkpoint(cls, path: str | os.PathLike, problem, evaluator: Callable[[np.ndarray], Any] | None = None):
         """Rebuild an optimiser from :meth:`save_checkpoint`; it continues bitwise identically."""
         meta, arrays = read_checkpoint(path, cls.ALGORITHM)
+        check_identity(path, meta.get("problem"), problem_identity(problem))
         self = cls(problem, cls.OPTIONS.from_dict(meta["options"]), seed=meta["seed"], evaluator=evaluator)
         if not (np.array_equal(self.lower, np.asarray(meta["lower"])) and
                 np.array_equal(self.upper, np.asarray(meta["upper"]))):

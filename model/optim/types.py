@@ -50,7 +50,10 @@ class Problem(Protocol):
         ``.info`` (dict of (N,) arrays).
 
     An optional attribute ``infeasible_cost`` (float) is used as the replacement cost for
-    non-finite results when the algorithm's option ``nan_cost`` is None.
+    non-finite results when the algorithm's option ``nan_cost`` is None. An optional
+    method ``identity()`` returns plain JSON data naming the problem (e.g. its propellant
+    and mission); it is written into checkpoints, and resuming refuses a checkpoint of
+    a problem with another identity.
     """
 
     lower: np.ndarray
