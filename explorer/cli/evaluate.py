@@ -3,10 +3,12 @@ from __future__ import annotations
 
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import evaluate_design
+from model.mission import DEFAULT_MISSION, Mission
 from model.jsonio import dumps
 from model.presets import get_preset, preset_names
 
 from ..report_spec import TABLES, paper_values, text_table
+from .mission_args import add_mission_arguments, mission_from_args
 from .propellant_arg import add_propellant_argument
 
 def add_parser(sub):
@@ -18,6 +20,7 @@ def add_parser(sub):
                                                   "name ({names}) or the path of a propellant .toml file")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (SI units; non-finite numbers as null; docs/cli.md)")
+    add_mission_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -27,24 +30,35 @@ def load(args) -> Design:
     return Design.load(args.design, args.propellant)
 
 
-def format_report(rep: dict, design: Design, paper: dict | None) -> str:
+def format_report(rep: dict, design: Design, paper: dict | None, mission: Mission = DEFAULT_MISSION) -> str:
     m = "  "
     lines = [f"Design ({design.propellant})"]
     for v in DESIGN_SPACE.variables:
         lines.append(f"{m}{v.name:<16}{rep['design'][v.name]:>10.5g} {v.unit}")
     verdict = "FEASIBLE" if rep["feasible"] else "NOT FEASIBLE"
-    lines += ["", f"Result: {verdict} - {rep['reason_text']}",
+    lo, hi = mission.apsis_band()
+    lines += ["", f"Mission: {mission.describe()}", "", f"Result: {verdict} - {rep['reason_text']}",
               f"{m}lambda = {rep['lambda']:.4f}   m_0 = {rep['m_0']:.1f} kg   m_f = {rep['m_f']:.1f} kg"
               f"   cost = {rep['cost']:.6g}" + (f"   (paper lambda {paper['lambda']:.4f})" if paper else ""),
-              "", "Terminal errors (tolerance)",
-              f"{m}dh     = {rep['dh']:10.2f} m     (50 m)",
-              f"{m}dv     = {rep['dv']:10.3f} m/s   (10 m/s)",
-              f"{m}dtheta = {rep['dtheta_deg']:10.4f} deg   (0.8 deg)",
-              f"{m}di     = {rep['di_deg']:10.5f} deg   (0.01 deg)",
-              f"{m}a_x max = {rep['a_x_max_g']:.3f} g (limit 5 g)   TVC max = {rep['tvc_max_deg']:.1f} deg",
-              f"{m}orbit: periapsis {rep['periapsis_alt'] / 1e3:.2f} km, apoapsis {rep['apoapsis_alt'] / 1e3:.2f} km,"
-              f" inclination {rep['inclination_deg']:.4f} deg",
+              "", f"Terminal errors at insertion{'' if mission.circular else ' (' + mission.insertion_apsis + ')'}: "
+                  f"{mission.h_insertion / 1e3:g} km, {mission.v_target:.2f} m/s, flight-path 0 deg (tolerance)",
+              f"{m}dh     = {rep['dh']:10.2f} m     ({mission.tol_h:g} m)",
+              f"{m}dv     = {rep['dv']:10.3f} m/s   ({mission.tol_v:g} m/s)",
+              f"{m}dtheta = {rep['dtheta_deg']:10.4f} deg   ({mission.tol_theta_deg:g} deg)",
+              f"{m}di     = {rep['di_deg']:10.5f} deg   ({mission.tol_i_deg:g} deg"
+              + (", not in the cost: in plane by construction)" if mission.planar else ")"),
+              f"{m}a_x max = {rep['a_x_max_g']:.3f} g (limit {mission.a_x_limit_g:g} g)   TVC max = "
+              f"{rep['tvc_max_deg']:.1f} deg" + (f" (limit {mission.tvc_limit_deg:g} deg)"
+                                                 if mission.tvc_limit_deg is not None else ""),
               ]
+    if "h_min" in rep:
+        lines.append(f"{m}lowest altitude after the pitch-over = {rep['h_min']:.0f} m"
+                     + (f" (clearance {mission.min_altitude:g} m)" if mission.min_altitude is not None else ""))
+    lines += [f"{m}orbit: periapsis {rep['periapsis_alt'] / 1e3:.2f} km, apoapsis {rep['apoapsis_alt'] / 1e3:.2f} km,"
+              f" inclination {rep['inclination_deg']:.4f} deg (target {mission.h_periapsis_target / 1e3:g} x "
+              f"{mission.h_apoapsis_target / 1e3:g} km, {mission.inclination_target_deg:g} deg; the tolerances allow "
+              f"{lo / 1e3:.1f} to {hi / 1e3:.1f} km)",
+              f"{m}dv_prop = {rep['dv_prop']:.1f} m/s (impulsive bound {rep['ideal_dv']:.1f} m/s)"]
     for table in TABLES.values():
         lines += [""] + text_table(table, rep, paper, indent=m)
     return "\n".join(lines)
@@ -52,11 +66,17 @@ def format_report(rep: dict, design: Design, paper: dict | None) -> str:
 
 def run(args) -> int:
     design = load(args)
-    ev = evaluate_design(design, record=False)
+    mission = mission_from_args(args)
+    ev = evaluate_design(design, mission=mission, record=False)
     rep = ev.report(0)
     if args.json:
-        print(dumps(rep))  # non-finite numbers as null (docs/cli.md)
+        lo, hi = mission.apsis_band()
+        # non-finite numbers as null (docs/cli.md); the mission it was flown with, and the
+        # worst-case apsides its tolerances allow (docs/missions.md)
+        print(dumps({**rep, "mission": mission.to_dict(), "tolerance_periapsis_alt_min": lo,
+                     "tolerance_apoapsis_alt_max": hi}))
     else:
-        paper = paper_values(design.propellant) if (args.preset or "").startswith("paper-") else None
-        print(format_report(rep, design, paper))
+        paper = (paper_values(design.propellant) if (args.preset or "").startswith("paper-")
+                 and mission == DEFAULT_MISSION else None)
+        print(format_report(rep, design, paper, mission))
     return 0

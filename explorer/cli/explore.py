@@ -6,6 +6,8 @@ from model.presets import get_preset, preset_names
 
 from .propellant_arg import add_propellant_argument
 
+from .mission_args import add_mission_arguments, mission_from_args
+
 
 def add_parser(sub):
     p = sub.add_parser("explore", help="interactive design explorer in the browser (viser)")
@@ -22,6 +24,7 @@ def add_parser(sub):
                    help="folder of saved optimisation runs (<dir>/<run>/result.json) offered as presets; repeatable "
                         "(default: ./sessions and ./out, or $LUNAR_ASCENT_SESSIONS and $LUNAR_ASCENT_OUT, and the "
                         "shipped example sessions)")
+    add_mission_arguments(p)  # the opening mission; the Mission panel changes it
     p.set_defaults(run=run)
 
 
@@ -47,15 +50,16 @@ def run(args) -> int:
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port = {args.port} must be in [0, 65535]")
     design, label, prop = opening_design(args)
+    mission = mission_from_args(args)
     from explorer.app import ExplorerApp, serve
     from explorer.app.state import default_design
     from model.evaluate import evaluate_design
 
     # Warm the model up (JIT and table loads) before anyone connects, so the first
     # slider move is as fast as the rest.
-    evaluate_design(design if design is not None else default_design(prop)[0])
+    evaluate_design(design if design is not None else default_design(prop)[0], mission=mission)
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
-                      sessions_dirs=args.sessions_dirs)
+                      sessions_dirs=args.sessions_dirs, mission=mission)
     from explorer.app.optimise_panel import install_optimise_panel
 
     install_optimise_panel(app)  # the "Optimise" panel of issue 6 in every tab

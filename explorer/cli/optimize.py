@@ -17,12 +17,14 @@ from pathlib import Path
 from explorer.paths import outputs_dir
 from model.evaluate import AscentProblem
 from model.jsonio import write_json_atomic
-from model.mission import DEFAULT_MISSION
+from model.mission import Mission
 from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_of, checkpoint_algorithm, get_algorithm
 from model.sensitivity import sensitivity
-from model.study import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, default_iterations, default_options, run_optimization
+from model.study import (DEFAULT_ITERATIONS, DEFAULT_PARTICLES, checkpoint_mission, default_iterations,
+                         default_options, run_optimization)
 
 from .backend import add_backend_arguments, evaluator_from_args
+from .mission_args import add_mission_arguments, mission_from_args, wants_mission
 from .progress import Progress, sigint_stops
 from .propellant_arg import add_propellant_argument
 from .rerun_options import add_rerun_arguments, streamer_from_args
@@ -107,6 +109,7 @@ def add_parser(sub) -> None:
     p.add_argument("--resume", metavar="CHECKPOINT", default=None,
                    help="continue from a checkpoint up to --iterations in total (seed, particles and "
                         "options come from the checkpoint)")
+    add_mission_arguments(p)  # --mission FILE / --payload-kg / --orbit-km ... (docs/missions.md)
     add_backend_arguments(p)  # --dask ADDRESS / --workers N / --chunk-size (docs/cluster.md)
     add_rerun_arguments(p)  # --rerun / --spawn / --session (docs/sessions.md)
     p.set_defaults(run=run)
@@ -123,6 +126,7 @@ def add_parser(sub) -> None:
     s.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default ./out/<utc>_<propellant>_sensitivity/, or under $LUNAR_ASCENT_OUT); "
                         "must not hold sensitivity.json")
+    add_mission_arguments(s)
     add_backend_arguments(s)  # with --dask/--workers each (N, seed) run is one task on the cluster
     s.set_defaults(run=run_sensitivity)
 
@@ -177,6 +181,8 @@ def summary(result: dict) -> str:
         f"      dh = {r['dh']:.1f} m, dv = {r['dv']:.2f} m/s, dtheta = {r['dtheta_deg']:.3f} deg, "
         f"a_x max = {r['a_x_max_g']:.2f} g, dv_prop = {r['dv_prop']:.1f} m/s",
     ]
+    if st.get("mission") is not None:
+        lines.insert(1, f"mission: {Mission.from_dict(st['mission']).describe()}")
     if c["converged_iteration"] is not None:
         lines.append(f"within {100 * c['rtol']:g} % of the final lambda from iteration {c['converged_iteration']} "
                      f"({c['converged_evaluations']:,} evaluations, {c['converged_wall_s']:.1f} s); first feasible "
@@ -210,11 +216,20 @@ def run(args) -> int:
         alg = algorithm_of(options)
         population = alg.population(options)
     iterations = args.iterations if args.iterations is not None else default_iterations(alg.name, population)
+    # the mission of the flags; resuming without any, the checkpoint's (a different one is refused)
+    mission = mission_from_args(args)
+    if args.resume is not None:
+        saved = checkpoint_mission(args.resume)
+        if saved is not None and not wants_mission(args):
+            mission = saved
+        elif saved is not None and saved != mission:
+            raise ValueError(f"--resume {args.resume!r} is a checkpoint of another mission ({saved.describe()}); "
+                             f"the options give {mission.describe()} (checkpoint -> now: "
+                             f"{'; '.join(saved.differences(mission))}). Omit the mission options to resume it")
     out = _resolve_out(args, propellant, args.seed, "result.json", seed_for_name)
     out.mkdir(parents=True, exist_ok=True)
     checkpoint = out / "checkpoint.npz" if (args.checkpoint_every or args.resume) else None
 
-    mission = DEFAULT_MISSION
     # None without --dask/--workers/--chunk-size; a Dask cluster it starts is stopped when
     # the evaluator is closed or, at the latest, when the process exits
     evaluator = evaluator_from_args(args, AscentProblem(propellant, mission))
@@ -222,7 +237,7 @@ def run(args) -> int:
     # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
     recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
         particles=population if options is not None else None, iterations=iterations, algorithm=alg.name,
-        options=options.to_dict() if options else None))
+        options=options.to_dict() if options else None, mission=mission.to_dict()), mission=mission)
     if recorder is not None:
         callbacks = list(callbacks) + [recorder]
         if checkpoint is None:
@@ -275,19 +290,22 @@ def run_sensitivity(args) -> int:
         return [bars[-1]]
 
     stop = threading.Event()
-    backend = evaluator_from_args(args, AscentProblem(args.propellant, DEFAULT_MISSION))
+    mission = mission_from_args(args)
+    backend = evaluator_from_args(args, AscentProblem(args.propellant, mission))
     client = getattr(backend, "client", None)  # Dask: whole runs as tasks, no per-run progress bars
     try:
         with sigint_stops(stop):
             data = sensitivity(args.propellant, args.particles, args.seeds, args.iterations, options=options,
                                out_dir=out, callbacks_for=None if client is not None else callbacks_for,
-                               stop=stop, client=client, evaluator=None if client is not None else backend)
+                               stop=stop, client=client, evaluator=None if client is not None else backend,
+                               mission=mission)
     finally:
         if bars:
             bars[-1].close()
         if backend is not None and hasattr(backend, "close"):
             backend.close()
-    print(f"{data['status']}: {len(data['runs'])} runs, {args.propellant}, {args.iterations} iterations")
+    print(f"{data['status']}: {len(data['runs'])} runs, {args.propellant}, {args.iterations} iterations; "
+          f"mission: {mission.describe()}")
     print(f"{'N':>7} {'seed':>5} {'best cost':>11} {'lambda':>8} {'feasible':>9} {'wall s':>8}")
     for r in data["runs"]:
         print(f"{r['particles']:>7} {r['seed']:>5} {r['best_cost']:>11.4f} {r['lambda']:>8.4f} "

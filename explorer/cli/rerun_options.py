@@ -26,13 +26,14 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--sessions-dir", default=None, metavar="DIR", help="sessions folder (default ./sessions, or $LUNAR_ASCENT_SESSIONS)")
 
 
-def streamer_from_args(args, propellant: str, seed: int, settings: dict | None = None):
+def streamer_from_args(args, propellant: str, seed: int, settings: dict | None = None, mission=None):
     """The session recorder for ``lunar-ascent optimize`` flags, or None without them.
 
     Returns an :class:`explorer.recording.sessions.SessionRecorder` (a callback; call
     ``.finish(result)`` / ``.fail(exc)`` at the end, or use it as a context manager),
     which owns a :class:`RerunStreamer` and, with ``--rerun``/``--spawn``, a
     :class:`explorer.recording.viewer.LiveViewer`; the web URL is printed to stderr.
+    ``mission`` (default the paper's) sets the target ring and tolerances of the stream.
     """
     if not (getattr(args, "rerun", False) or getattr(args, "spawn", False) or getattr(args, "session", False)):
         return None
@@ -48,7 +49,7 @@ def streamer_from_args(args, propellant: str, seed: int, settings: dict | None =
                           web_port=getattr(args, "web_port", None))
     try:
         recorder = SessionRecorder(propellant, seed, settings, sessions_dir=args.sessions_dir, live=live,
-                                   own_live=True)
+                                   own_live=True, **({"mission": mission} if mission is not None else {}))
     except BaseException:
         if live is not None:
             live.stop()

@@ -12,7 +12,9 @@ import time
 
 from model.jsonio import dumps
 
-from ..recording.store import default_sessions_dir, has_footer, list_sessions, resolve_recording
+from model.mission import DEFAULT_MISSION, Mission
+
+from ..recording.store import default_sessions_dir, has_footer, list_sessions, load_session, resolve_recording
 from .propellant_arg import add_propellant_argument
 
 
@@ -48,6 +50,9 @@ def run_replay(args, wait: bool = True) -> int:
               file=sys.stderr)
     viewer = LiveViewer("native" if args.native else "web", grpc_port=args.port, web_port=args.web_port,
                         paths=[path])
+    mission = _session_mission(path)
+    if mission:
+        print(f"mission: {mission}", flush=True)
     try:
         if viewer.url:
             print(f"replaying {path.name}: open {viewer.url}", flush=True)
@@ -61,6 +66,22 @@ def run_replay(args, wait: bool = True) -> int:
     finally:
         viewer.stop()
     return 0
+
+
+def _session_mission(rrd) -> str | None:
+    """The mission of the session whose recording is ``rrd`` (its JSON beside it), or None."""
+    js = rrd.with_suffix(".json")
+    if not js.exists():
+        return None
+    try:
+        d = load_session(js, rrd.parent)
+    except ValueError:
+        return None
+    st = d.get("settings") or {}
+    try:
+        return (Mission.from_dict(st["mission"]) if st.get("mission") else DEFAULT_MISSION).describe()
+    except ValueError:
+        return None
 
 
 def _fmt_lambda(v) -> str:
@@ -81,12 +102,13 @@ def run_sessions(args) -> int:
     if not rows:
         return 0
     w = max(len(r["name"]) for r in rows)
-    print(f"{'name':<{w}}  {'status':<11} {'iters':>5} {'lambda':>7} {'feasible':>8}  date (UTC)")
+    wm = max([len("mission")] + [len(r.get("mission") or "-") for r in rows])
+    print(f"{'name':<{w}}  {'status':<11} {'iters':>5} {'lambda':>7} {'feasible':>8}  {'mission':<{wm}}  date (UTC)")
     for r in rows:
         feas = "-" if r["best_feasible"] is None else ("yes" if r["best_feasible"] else "no")
         it = "-" if r["iterations_done"] is None else str(r["iterations_done"])
         line = (f"{r['name']:<{w}}  {r['status']:<11} {it:>5} {_fmt_lambda(r['best_lambda']):>7} {feas:>8}  "
-                f"{r['date'] or '-'}")
+                f"{r.get('mission') or '-':<{wm}}  {r['date'] or '-'}")
         if r["message"]:
             line += f"  ({r['message']})"
         if r["example"]:

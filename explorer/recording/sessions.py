@@ -260,10 +260,11 @@ def run_session(propellant: str, particles: int | None = None, iterations: int =
 def resume_session(session, iterations: int | None = None, sessions_dir=None, live=None,
                    stop: threading.Event | None = None, on_best: Callable | None = None,
                    callbacks: Iterable[Callable] = (), evaluator=None, keep_live: bool = True,
-                   mission: Mission = DEFAULT_MISSION, **streamer_kw) -> tuple[dict, SessionRecorder]:
+                   mission: Mission | None = None, **streamer_kw) -> tuple[dict, SessionRecorder]:
     """Continue a stopped (or interrupted / failed) session from its checkpoint, up to
     ``iterations`` in total (default: the session's target), into a new session. The
-    algorithm comes from the checkpoint; ``mission`` is the mission it is flown with."""
+    algorithm comes from the checkpoint; ``mission`` is the mission it is flown with
+    (default: the session's own, ``settings.mission``; another one is refused)."""
     folder = _sessions_dir(sessions_dir)
     old = load_session(session, folder)
     status = session_status(old)
@@ -276,7 +277,9 @@ def resume_session(session, iterations: int | None = None, sessions_dir=None, li
     st = old.get("settings") or {}
     total = int(iterations if iterations is not None else st.get("iterations", old.get("iterations_target") or 0))
     every = int(st.get("checkpoint_every", 5))
-    settings = {**st, "iterations": total, "resumed_from": old["name"]}
+    if mission is None:
+        mission = Mission.from_dict(st["mission"]) if st.get("mission") else DEFAULT_MISSION
+    settings = {**st, "iterations": total, "resumed_from": old["name"], "mission": mission.to_dict()}
     rec = SessionRecorder(old["propellant"], int(old["seed"]), settings, sessions_dir=folder, live=live,
                           recording_id=old.get("recording_id"), resumed_from=old["name"], on_best=on_best,
                           iterations_target=total, mission=mission, **streamer_kw)

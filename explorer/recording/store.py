@@ -14,10 +14,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from model.design import Design
+from model.mission import DEFAULT_MISSION, Mission
 
 from ..paths import EXAMPLE_PREFIX, example_sessions_dir, sessions_dir
 
-__all__ = ["SESSION_FORMAT", "best_design", "default_sessions_dir", "has_footer", "list_sessions", "load_session",
+__all__ = ["SESSION_FORMAT", "best_design", "default_sessions_dir", "has_footer", "list_sessions", "load_session", "mission_label",
            "repair_recording", "resolve_recording", "session_status"]
 
 SESSION_FORMAT = "lunar-ascent-session-1"
@@ -135,7 +136,7 @@ def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
     for name, (folder, example) in found.items():
         rrd = folder / f"{name}.rrd"
         row = dict(name=name, status="no-json", best_lambda=None, best_feasible=None, date=None,
-                   iterations_done=None, propellant=None, seed=None,
+                   iterations_done=None, propellant=None, seed=None, mission=None,
                    recording=rrd if rrd.exists() else None, message="", example=example, folder=str(folder))
         m = _NAME_RE.match(name)
         if m:
@@ -149,10 +150,20 @@ def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
                 row.update(status=session_status(d), best_lambda=d.get("best_lambda"),
                            best_feasible=d.get("best_feasible"), iterations_done=d.get("iterations_done"),
                            propellant=d.get("propellant"), seed=d.get("seed"),
-                           date=d.get("created_utc") or row["date"], message=d.get("error") or "")
+                           date=d.get("created_utc") or row["date"], message=d.get("error") or "",
+                           mission=mission_label((d.get("settings") or {}).get("mission")))
         out.append(row)
     out.sort(key=lambda r: (r["date"] or "", r["name"]), reverse=True)
     return out
+
+
+def mission_label(d) -> str | None:
+    """The short form of a session's recorded mission (``settings.mission``): the paper's
+    when a session of an older version recorded none, None if it cannot be read."""
+    try:
+        return (Mission.from_dict(d) if d else DEFAULT_MISSION).label()
+    except ValueError:
+        return None
 
 
 def resolve_recording(path, sessions_dir=None) -> Path:
