@@ -28,7 +28,7 @@ PACKAGES = ("model", "explorer")
 UI = {"viser", "rerun", "rerun_bindings", "rerun_cli", "trimesh", "explorer"}
 OPTIM_THIRD_PARTY = {"numpy", "cma", "dask", "distributed"}
 #: model modules that are not physics: the layers above it and generic helpers
-ABOVE_PHYSICS = ("model.optim", "model.study", "model.sensitivity")
+ABOVE_PHYSICS = ("model.optim", "model.study", "model.sensitivity", "model.trade")
 GENERIC = ("model.atomic", "model.jsonio")
 
 

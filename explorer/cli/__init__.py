@@ -14,6 +14,8 @@ COMMANDS = {
     "explore": "explorer.cli.explore",
     "optimize": "explorer.cli.optimize",  # also registers "sensitivity"
     "sessions": "explorer.cli.sessions",  # also registers "replay"
+    "mission": "explorer.cli.mission",
+    "trade": "explorer.cli.trade",
 }
 
 
