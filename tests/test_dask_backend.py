@@ -334,3 +334,23 @@ def test_sensitivity_study_on_the_cluster_equals_in_process(cluster):
     here = sensitivity(PROPELLANT, [12], [0], 1, mission=heavy)
     there = sensitivity(PROPELLANT, [12], [0], 1, mission=heavy, client=client)
     assert there["mission"]["payload"] == 600.0 and there["runs"][0]["lambda"] == here["runs"][0]["lambda"]
+
+
+def test_trade_points_on_dask_are_the_local_ones(cluster, tmp_path):
+    """`lunar-ascent trade --dask ADDRESS`: each point one task (with its mission), the
+    same results as in this process; progress lines arrive through the cluster."""
+    import json
+
+    from explorer.cli import main
+
+    lc, client = cluster
+    args = ["trade", "--propellant", "lox-wax", "--vary", "payload-kg=350,650", "--algorithm", "cmaes",
+            "--particles", "12", "--iterations", "2", "--orbit-km", "120"]
+    assert main([*args, "--dask", lc.scheduler_address, "--out", str(tmp_path / "dask")]) == 0
+    assert main([*args, "--workers", "1", "--quiet", "--out", str(tmp_path / "here")]) == 0
+    got = json.loads((tmp_path / "dask" / "trade.json").read_text())["points"]
+    ref = json.loads((tmp_path / "here" / "trade.json").read_text())["points"]
+    assert [(p["lambda"], p["best_cost"], p["design"]) for p in got] == [(p["lambda"], p["best_cost"], p["design"])
+                                                                          for p in ref]
+    assert [p["mission"]["payload"] for p in got] == [350.0, 650.0]
+    assert {p["mission"]["h_target"] for p in got} == {120e3}
