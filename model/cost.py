@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mission import DEFAULT_MISSION, Mission
+from .mission import DEFAULT_MISSION, PAPER_A_X_LIMIT_G, Mission
 
 
 def constraint_weight(delta, tol, c0, c1):
@@ -20,7 +20,8 @@ def limit_penalty(excess, c, step):
     return np.where(excess > 0.0, step + c * np.maximum(excess, 0.0), 0.0)
 
 
-def cost(lam, dh, dv, dtheta, mission: Mission = DEFAULT_MISSION, di=None, h_min=None, tvc_max_deg=None):
+def cost(lam, dh, dv, dtheta, mission: Mission = DEFAULT_MISSION, di=None, h_min=None, tvc_max_deg=None,
+         a_x_max_g=None):
     """Eq. 34: f = c_u / lambda + c_h dh + c_v dv + c_theta dtheta (+ the mission's terms).
 
     Parameters: payload ratio ``lam`` [-], terminal errors ``dh`` [m], ``dv`` [m/s],
@@ -34,7 +35,10 @@ def cost(lam, dh, dv, dtheta, mission: Mission = DEFAULT_MISSION, di=None, h_min
     * ``h_min`` [m], the lowest altitude after the pitch-over: + :func:`limit_penalty` of
       the shortfall below ``mission.min_altitude`` (if set);
     * ``tvc_max_deg`` [deg]: + :func:`limit_penalty` of the excess over
-      ``mission.tvc_limit_deg`` (if set).
+      ``mission.tvc_limit_deg`` (if set);
+    * ``a_x_max_g`` [g]: + :func:`limit_penalty` of the excess over ``mission.a_x_limit_g``
+      when that is tighter than the paper's 5 g (which the paper checks after the flight
+      only, Sec. 3.3: it never binds on its designs; a tighter one can).
     """
     w = mission.weights
     ch = constraint_weight(dh, mission.tol_h, w.c_h0, w.c_h1)
@@ -47,4 +51,6 @@ def cost(lam, dh, dv, dtheta, mission: Mission = DEFAULT_MISSION, di=None, h_min
         f = f + limit_penalty(mission.min_altitude - np.asarray(h_min, float), w.c_alt, w.c_alt_step)
     if tvc_max_deg is not None and mission.tvc_limit_deg is not None:
         f = f + limit_penalty(np.asarray(tvc_max_deg, float) - mission.tvc_limit_deg, w.c_tvc, w.c_tvc_step)
+    if a_x_max_g is not None and mission.a_x_limit_g < PAPER_A_X_LIMIT_G:
+        f = f + limit_penalty(np.asarray(a_x_max_g, float) - mission.a_x_limit_g, w.c_ax, w.c_ax_step)
     return f

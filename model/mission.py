@@ -24,11 +24,14 @@ from typing import Any, Mapping
 
 from .constants import G0, MOON_SIDEREAL_DAY_S, MU_MOON, R_MOON
 
-__all__ = ["CostWeights", "DEFAULT_MISSION", "INSERTION_APSIDES", "MAX_APOAPSIS_ALT", "MISSION_KEYS", "Mission",
+__all__ = ["CostWeights", "DEFAULT_MISSION", "INSERTION_APSIDES", "MAX_APOAPSIS_ALT", "MISSION_KEYS", "Mission", "PAPER_A_X_LIMIT_G",
            "MissionError", "MissionKey"]
 
 #: Where the insertion burn may end (an apsis of the target orbit).
 INSERTION_APSIDES = ("periapsis", "apoapsis")
+#: The paper's axial acceleration limit [g], checked after the flight (Sec. 3.3): it never
+#: binds on its designs. A tighter limit also enters the cost (model.cost).
+PAPER_A_X_LIMIT_G = 5.0
 #: Highest target apoapsis altitude [m]: inside the Moon's Hill sphere (~60,000 km
 #: altitude); the model is two-body about the Moon and has no Earth.
 MAX_APOAPSIS_ALT = 50.0e6
@@ -47,8 +50,9 @@ class CostWeights:
     plane by construction (the paper drops that term for its equatorial case, Sec. 4.2,
     and gives no weights): c_i0 = c_theta0 and c_i1 such that c_i falls across its
     tolerance band by the same factor as c_theta across its own (80 x 0.8 / 0.01).
-    ``c_alt``/``c_alt_step`` and ``c_tvc``/``c_tvc_step`` price the optional clearance
-    and TVC limits: ``step + c * excess`` whenever the limit is broken, else 0
+    ``c_alt``/``c_alt_step``, ``c_tvc``/``c_tvc_step`` and ``c_ax``/``c_ax_step`` (per g)
+    price the optional clearance and TVC limits and an acceleration limit tighter than
+    the paper's 5 g: ``step + c * excess`` whenever the limit is broken, else 0
     (docs/missions.md, "Constraints")."""
 
     c_u: float = 100.0
@@ -64,6 +68,8 @@ class CostWeights:
     c_alt_step: float = 1.0
     c_tvc: float = 1.0
     c_tvc_step: float = 1.0
+    c_ax: float = 1.0
+    c_ax_step: float = 1.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -152,7 +158,8 @@ class Mission:
     tol_v: float = 10.0  #: delta_v [m/s]
     tol_theta_deg: float = 0.8  #: delta_theta [deg]
     tol_i_deg: float = 0.01  #: delta_i [deg]
-    a_x_limit_g: float = 5.0  #: axial acceleration limit [g] (checked a posteriori, Sec. 3.3)
+    #: axial acceleration limit [g]: checked a posteriori (Sec. 3.3); below 5 g also in the cost
+    a_x_limit_g: float = PAPER_A_X_LIMIT_G
     k_blt: float = 100.0  #: BLT constant k of Eq. 31
     weights: CostWeights = field(default_factory=CostWeights)
     #: cost given to designs that cannot be evaluated (finite, worse than any flyable design)
@@ -374,7 +381,7 @@ class Mission:
             extra.append(f"clearance {self.min_altitude:g} m")
         if self.tvc_limit_deg is not None:
             extra.append(f"TVC <= {self.tvc_limit_deg:g} deg")
-        if self.a_x_limit_g != 5.0:
+        if self.a_x_limit_g != PAPER_A_X_LIMIT_G:
             extra.append(f"a_x <= {self.a_x_limit_g:g} g")
         return (f"{self.payload:g} kg to {orbit}, i {self.inclination_target_deg:g} deg, from {site}"
                 + (f"; {', '.join(extra)}" if extra else ""))

@@ -260,7 +260,8 @@ def test_cost_is_eq34_for_the_paper_and_adds_the_mission_terms():
     di, hmin, tvc = np.array([1e-4, 2e-3]), np.array([50.0, 3000.0]), np.array([20.0, 60.0])
     base = cost(lam, dh, dv, dth)
     # the paper's mission: the extra arguments change nothing, bit for bit
-    assert np.array_equal(cost(lam, dh, dv, dth, DEFAULT_MISSION, di=di, h_min=hmin, tvc_max_deg=tvc), base)
+    assert np.array_equal(cost(lam, dh, dv, dth, DEFAULT_MISSION, di=di, h_min=hmin, tvc_max_deg=tvc,
+                               a_x_max_g=np.array([6.0, 7.0])), base)
     inclined = mission_from_keys({"latitude-deg": 10, "inclination-deg": 45})
     assert not inclined.planar
     w = inclined.weights
@@ -273,6 +274,10 @@ def test_cost_is_eq34_for_the_paper_and_adds_the_mission_terms():
     tvcm = mission_from_keys({"max-tvc-deg": 45})
     extra = cost(lam, dh, dv, dth, tvcm, tvc_max_deg=tvc) - base
     assert extra[0] == 0.0 and extra[1] == pytest.approx(1.0 + 1.0 * 15.0)
+    ax = np.array([1.5, 2.6])
+    assert np.array_equal(cost(lam, dh, dv, dth, mission_from_keys({"max-accel-g": 8}), a_x_max_g=ax), base)
+    extra = cost(lam, dh, dv, dth, mission_from_keys({"max-accel-g": 2}), a_x_max_g=ax) - base
+    assert extra[0] == 0.0 and extra[1] == pytest.approx(1.0 + 0.6)
 
 
 def test_mission_labels_and_differences():
