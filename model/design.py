@@ -227,9 +227,10 @@ class Design:
         return Design.from_dict(d)
 
     # -- validation -------------------------------------------------------------
-    def validate(self) -> "Design":
-        """Raise ValueError naming the first variable that is non-finite or out of bounds."""
-        lo, hi = DESIGN_SPACE.bounds(self.propellant)
+    def validate(self, mission: Mission | None = None) -> "Design":
+        """Raise ValueError naming the first variable that is non-finite or out of bounds
+        (the bounds of ``mission``, default Table 3)."""
+        lo, hi = DESIGN_SPACE.bounds(self.propellant, mission)
         for i, n in enumerate(DESIGN_SPACE.names):
             v = getattr(self, n)
             unit = DESIGN_SPACE.variables[i].unit

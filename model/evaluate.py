@@ -111,6 +111,7 @@ class Evaluation:
         """The ``evaluate --json`` object of design ``i`` (docs/cli.md)."""
         rep = self.motor.report(i)
         f = self.flight
+        band = self.mission.apsis_band()
         rep.update({
             "lambda": float(self.lam[i]), "cost": float(self.cost[i]),
             "dh": float(f.dh[i]), "dv": float(f.dv[i]), "dtheta": float(f.dtheta[i]), "di": float(f.di[i]),
@@ -123,11 +124,13 @@ class Evaluation:
             "inclination_deg": float(np.degrees(f.inclination[i])), "t_LO": float(f.t_LO[i]),
             "target_periapsis_alt": self.mission.h_periapsis_target,
             "target_apoapsis_alt": self.mission.h_apoapsis_target, "ideal_dv": self.mission.ideal_dv(),
+            "tolerance_periapsis_alt_min": band[0], "tolerance_apoapsis_alt_max": band[1],
             "m_f_flight": float(f.m_f[i]),
             "meets_tolerances": bool(self.meets_tolerances[i]), "a_x_ok": bool(self.a_x_ok[i]),
             "feasible": bool(self.feasible[i]), "reason": Reason(int(self.reason[i])).name,
             "reason_text": reason_text(self.reason[i], self.mission),
             "design": Design.from_array(self.x[i], self.propellant).to_dict(),
+            "mission": self.mission.to_dict(),
         })
         return rep
 
@@ -184,8 +187,9 @@ def _safe_x(x, ok, propellant):
 
 
 def evaluate_design(design: Design, mission: Mission = DEFAULT_MISSION, record: bool = True) -> Evaluation:
-    """Validated single-design evaluation (ValueError names a bad variable)."""
-    design.validate()
+    """Validated single-design evaluation (ValueError names a bad variable; the bounds
+    are the mission's, :meth:`model.design.DesignSpace.bounds`)."""
+    design.validate(mission)
     return evaluate(design.to_array()[None, :], design.propellant, mission=mission, record=record)
 
 

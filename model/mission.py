@@ -367,6 +367,18 @@ class Mission:
             raise MissionError(f"unknown mission field(s) {unknown}; allowed: {', '.join(sorted(known))}")
         return cls(**dict(d))
 
+    @classmethod
+    def recorded(cls, saved: Mapping[str, Any]) -> "Mission | None":
+        """The mission a saved object was made with: result.json / a session
+        (``settings.mission``), an ``evaluate --json`` report (``mission``), trade.json
+        points; None if it records none (files of older versions: the paper's)."""
+        if not isinstance(saved, Mapping):
+            return None
+        for holder in (saved.get("settings"), saved, saved.get("report")):
+            if isinstance(holder, Mapping) and isinstance(holder.get("mission"), Mapping):
+                return cls.from_dict(holder["mission"])
+        return None
+
     def replace(self, **changes) -> "Mission":
         """A copy with ``changes`` (checked again)."""
         return replace(self, **changes)

@@ -38,6 +38,7 @@ from .jsonio import write_json_atomic
 from .mission import Mission, MissionError
 from .mission_file import ALL_KEYS, merge_keys, mission_from_keys, parse_value
 from .optim.registry import get_algorithm
+from .propellants import Propellant, resolve_propellant
 from .study import check_propellant, default_iterations, run_optimization
 
 __all__ = ["TRADE_FORMAT", "TradePoint", "TradeSettings", "parse_values", "plot_trade", "run_trade",
@@ -116,7 +117,9 @@ class TradeSettings:
 
 @dataclass(frozen=True)
 class TradePoint:
-    """One optimisation of a trade: ``propellant`` with ``key`` = ``value`` on the base mission."""
+    """One optimisation of a trade: ``propellant`` with ``key`` = ``value`` on the base
+    mission. ``pair`` (filled in from ``propellant``) carries a user pair's content to a
+    worker process or Dask worker, as :class:`model.study.RunTask` does."""
 
     index: int
     propellant: str
@@ -124,6 +127,12 @@ class TradePoint:
     value: float
     mission: Mission
     settings: TradeSettings
+    pair: Propellant | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        if self.pair is None:
+            object.__setattr__(self, "pair", resolve_propellant(check_propellant(self.propellant)))
+        object.__setattr__(self, "propellant", self.pair.name)
 
     @property
     def name(self) -> str:
@@ -137,7 +146,6 @@ def trade_points(propellants: Sequence[str], values: Sequence[float], settings: 
     """Every (propellant, value) point; MissionError names a value the mission refuses."""
     points = []
     for prop in propellants:
-        check_propellant(prop)
         for v in values:
             keys = merge_keys(settings.base_keys, {settings.key: v})
             try:

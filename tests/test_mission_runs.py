@@ -16,7 +16,7 @@ from model.study import checkpoint_mission, run_optimization
 TINY = ["--algorithm", "cmaes", "--particles", "12", "--iterations", "2", "--quiet"]
 
 
-def test_result_json_and_checkpoint_carry_the_mission(tmp_path):
+def test_result_json_and_checkpoint_carry_the_mission(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["optimize", "--propellant", "lox-wax", *TINY, "--seed", "1", "--out", str(out),
                  "--checkpoint-every", "1", "--payload-kg", "300", "--orbit-km", "150"]) == 0
@@ -26,6 +26,11 @@ def test_result_json_and_checkpoint_carry_the_mission(tmp_path):
     assert res["report"]["lambda"] == pytest.approx(300.0 / res["report"]["m_0"], rel=1e-12)
     assert res["report"]["target_periapsis_alt"] == 150e3
     assert checkpoint_mission(out / "checkpoint.npz") == m
+    # evaluating the saved run's design uses the run's mission and reproduces its report
+    capsys.readouterr()
+    assert main(["evaluate", "--design", str(out / "result.json"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == res["report"]
+    assert res["report"]["mission"] == res["settings"]["mission"]
 
 
 def test_resume_refuses_a_checkpoint_of_another_mission(tmp_path, capsys):

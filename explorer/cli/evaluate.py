@@ -1,6 +1,8 @@
 """`lunar-ascent evaluate`: full report (Tables 5-7 style) of one design."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import evaluate_design
 from model.mission import DEFAULT_MISSION, Mission
@@ -8,7 +10,7 @@ from model.jsonio import dumps
 from model.presets import get_preset, preset_names
 
 from ..report_spec import TABLES, paper_values, text_table
-from .mission_args import add_mission_arguments, mission_from_args
+from .mission_args import add_mission_arguments, mission_from_args, wants_mission
 from .propellant_arg import add_propellant_argument
 
 def add_parser(sub):
@@ -64,17 +66,25 @@ def format_report(rep: dict, design: Design, paper: dict | None, mission: Missio
     return "\n".join(lines)
 
 
+def _recorded_mission(path) -> Mission | None:
+    """The mission a design file (result.json, session, report) was made with, if any."""
+    import json
+
+    try:
+        return Mission.recorded(json.loads(Path(path).read_text()))
+    except (OSError, ValueError):
+        return None
+
+
 def run(args) -> int:
     design = load(args)
     mission = mission_from_args(args)
+    if args.design and not wants_mission(args):  # a saved run's design: its own mission
+        mission = _recorded_mission(args.design) or mission
     ev = evaluate_design(design, mission=mission, record=False)
     rep = ev.report(0)
     if args.json:
-        lo, hi = mission.apsis_band()
-        # non-finite numbers as null (docs/cli.md); the mission it was flown with, and the
-        # worst-case apsides its tolerances allow (docs/missions.md)
-        print(dumps({**rep, "mission": mission.to_dict(), "tolerance_periapsis_alt_min": lo,
-                     "tolerance_apoapsis_alt_max": hi}))
+        print(dumps(rep))  # non-finite numbers as null (docs/cli.md)
     else:
         paper = (paper_values(design.propellant) if (args.preset or "").startswith("paper-")
                  and mission == DEFAULT_MISSION else None)

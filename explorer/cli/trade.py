@@ -18,6 +18,7 @@ from model.trade import VARIABLE_KEYS, TradeSettings, parse_values, run_trade, t
 
 from .mission_args import add_mission_arguments, flag_keys, mission_file_from_args
 from .optimize import _add_algorithm, _int_at_least, _option_pair, _utc_stamp
+from .propellant_arg import propellant_type
 from .progress import _fmt_time, sigint_stops
 
 #: ``--propellant both``: the paper's two pairs
@@ -25,15 +26,13 @@ BOTH = ("lox-wax", "h2o2-hdpe")
 
 
 def _propellants(s: str) -> list[str]:
+    """NAME[,NAME...] or both: registered names or propellant files (explorer/cli/propellant_arg.py)."""
     out = []
-    for name in (p.strip() for p in s.split(",") if p.strip()):
-        names = BOTH if name == "both" else (name,)
-        for n in names:
-            if n not in PROPELLANTS:
-                raise argparse.ArgumentTypeError(f"propellant {n!r} is not known; allowed: both, "
-                                                 f"{', '.join(PROPELLANTS)} (comma-separated)")
-            if n not in out:
-                out.append(n)
+    for item in (p.strip() for p in s.split(",") if p.strip()):
+        for n in (BOTH if item == "both" else (item,)):
+            name = propellant_type(n)  # ArgumentTypeError names a bad one
+            if name not in out:
+                out.append(name)
     if not out:
         raise argparse.ArgumentTypeError(f"{s!r} names no propellant")
     return out
@@ -56,8 +55,9 @@ def add_parser(sub) -> None:
                                    "method and budget unless changed), in parallel, and write trade.csv, trade.json "
                                    "and trade.png. Run again with the same --out to resume: points already there "
                                    "are not redone.")
-    p.add_argument("--propellant", required=True, type=_propellants, metavar="NAME[,NAME]|both",
-                   help=f"propellant(s): {', '.join(PROPELLANTS)}, or both (= {', '.join(BOTH)})")
+    p.add_argument("--propellant", required=True, type=_propellants, metavar="NAME|FILE[,...]|both",
+                   help=f"propellant pair(s), comma-separated: registered names ({', '.join(PROPELLANTS)}) or "
+                        f"propellant .toml files, or both (= {', '.join(BOTH)})")
     p.add_argument("--vary", required=True, type=_vary, metavar="KEY=V1,V2,...|KEY=START:STOP:N",
                    help="the mission key to vary and its values, e.g. orbit-km=50,100,200 or payload-kg=100:1000:10")
     _add_algorithm(p)
