@@ -6,7 +6,7 @@ from model.presets import get_preset, preset_names
 
 from .propellant_arg import add_propellant_argument
 
-from .mission_args import add_mission_arguments, mission_from_args
+from .mission_args import add_mission_arguments, mission_from_args, wants_mission
 
 
 def add_parser(sub):
@@ -51,6 +51,10 @@ def run(args) -> int:
         raise ValueError(f"--port = {args.port} must be in [0, 65535]")
     design, label, prop = opening_design(args)
     mission = mission_from_args(args)
+    if args.design and not wants_mission(args):  # a saved run opens with its own mission
+        from .evaluate import _recorded_mission
+
+        mission = _recorded_mission(args.design) or mission
     from explorer.app import ExplorerApp, serve
     from explorer.app.state import default_design
     from model.evaluate import evaluate_design
