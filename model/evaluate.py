@@ -91,7 +91,7 @@ class Evaluation:
     flight: TrajectoryResult
     lam: np.ndarray  #: payload ratio m_u / m_0
     cost: np.ndarray  #: Eq. 34, or mission.infeasible_cost where the design cannot fly
-    meets_tolerances: np.ndarray  #: dh, dv, dtheta within tolerance
+    meets_tolerances: np.ndarray  #: dh, dv, dtheta (and di where not planar) within tolerance
     a_x_ok: np.ndarray
     feasible: np.ndarray  #: flew, meets tolerances, a_x within limit
     reason: np.ndarray  #: Reason codes
@@ -122,6 +122,7 @@ class Evaluation:
             "h_f": float(f.h_f[i]), "fpa_f_deg": float(np.degrees(f.fpa_f[i])),
             "periapsis_alt": float(f.periapsis_alt[i]), "apoapsis_alt": float(f.apoapsis_alt[i]),
             "inclination_deg": float(np.degrees(f.inclination[i])), "t_LO": float(f.t_LO[i]),
+            "h_min": float(f.h_min[i]), "launch_azimuth_deg": float(f.launch_azimuth_deg[i]),
             "target_periapsis_alt": self.mission.h_periapsis_target,
             "target_apoapsis_alt": self.mission.h_apoapsis_target, "ideal_dv": self.mission.ideal_dv(),
             "tolerance_periapsis_alt_min": band[0], "tolerance_apoapsis_alt_max": band[1],
@@ -148,13 +149,14 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
     Motor and flight run in one compiled batch kernel (:mod:`model.kernel`).
     """
     prop = get_propellant(propellant)
-    x, oob, xs = sanitize(x, prop.name)
+    x, oob, xs = sanitize(x, prop.name, mission)
     # Every row is flown, also those whose motor breaks a design rule (J_0, D_e <= D_c, ...):
     # their numbers are finite and the report shows what the design would do. Rows out
     # of bounds fly their clipped values; rows without a usable mass fly a stand-in
     # (the kernel's m0_flight). Such rows keep the worst cost whatever they fly.
     out = kernel.run(xs, oob, prop, load_table(prop.name), ballistics_settings, StructureSettings(), mission.payload,
-                     x_flight=_safe_x(x, ~oob, prop.name) if oob.any() else xs, flight=flight_params(mission, steps),
+                     x_flight=_safe_x(x, ~oob, prop.name, mission) if oob.any() else xs,
+                     flight=flight_params(mission, steps),
                      record=record_buffer(steps) if record else None)
     motor = motor_result(prop, x, out, mission.payload)
     flight = trajectory_result(out.flight, out.record, mission)
@@ -165,21 +167,28 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
         flew = motor_ok & (flight.reason == 0)
         meets = flew & (flight.dh <= mission.tol_h) & (flight.dv <= mission.tol_v) & (
             flight.dtheta <= mission.tol_theta)
+        if not mission.planar:  # the inclination too (docs/missions.md)
+            meets = meets & (flight.di <= mission.tol_i)
         a_x_ok = flight.a_x_max_g <= mission.a_x_limit_g
-        feasible = meets & a_x_ok
-        c = cost_fn(np.where(flew, lam, 1.0), flight.dh, flight.dv, flight.dtheta, mission)
+        clear_ok = (flight.h_min >= mission.min_altitude) if mission.min_altitude is not None else True
+        tvc_ok = (flight.tvc_max_deg <= mission.tvc_limit_deg) if mission.tvc_limit_deg is not None else True
+        feasible = meets & a_x_ok & clear_ok & tvc_ok
+        c = cost_fn(np.where(flew, lam, 1.0), flight.dh, flight.dv, flight.dtheta, mission, di=flight.di,
+                    h_min=flight.h_min, tvc_max_deg=flight.tvc_max_deg, a_x_max_g=flight.a_x_max_g)
         c = np.where(flew & np.isfinite(c), np.minimum(c, mission.infeasible_cost), mission.infeasible_cost)
+    limits = np.where(~a_x_ok, int(Reason.ACCELERATION_LIMIT),
+                      np.where(~np.asarray(clear_ok), int(Reason.CLEARANCE),
+                               np.where(~np.asarray(tvc_ok), int(Reason.TVC_LIMIT), 0)))
     reason = np.where(~motor_ok, motor.reason,
                       np.where(flight.reason != 0, FLIGHT_OFFSET + flight.reason,
-                               np.where(~meets, int(Reason.MISSES_ORBIT),
-                                        np.where(~a_x_ok, int(Reason.ACCELERATION_LIMIT), 0)))).astype(np.int64)
+                               np.where(~meets, int(Reason.MISSES_ORBIT), limits))).astype(np.int64)
     return Evaluation(propellant=motor.propellant, x=x, motor=motor, flight=flight, lam=lam, cost=c,
                       meets_tolerances=meets, a_x_ok=a_x_ok, feasible=feasible, reason=reason, mission=mission)
 
 
-def _safe_x(x, ok, propellant):
+def _safe_x(x, ok, propellant, mission=None):
     """Replace rows whose motor failed by in-bounds values so the flight stays finite."""
-    lo, hi = DESIGN_SPACE.bounds(propellant)
+    lo, hi = DESIGN_SPACE.bounds(propellant, mission)
     xs = x.copy()
     bad = ~ok
     xs[bad] = np.where(np.isfinite(x[bad]), np.clip(x[bad], lo, hi), 0.5 * (lo + hi))

@@ -167,18 +167,36 @@ class FlightParams(NamedTuple):
     insertion: int
     newton: int
     blt_angle_fraction: float
+    #: 1: the inclination error is |i_f - i_target| (a target not in the launch plane by
+    #: construction, docs/missions.md); 0: the paper's out-of-plane angle of the velocity
+    di_inclination: int
+    #: 1: the launch azimuth is solved per design so that the orbit has i_target
+    #: (mission azimuth auto, :func:`solve_azimuth`); 0: the mission's fixed azimuth
+    azimuth_solve: int
+    lat: float  #: launch latitude [rad]
+    east_x: float  #: launch-site east and north unit vectors (the azimuth's frame)
+    east_y: float
+    east_z: float
+    north_x: float
+    north_y: float
+    north_z: float
 
 
 def flight_params(mission: Mission, steps) -> FlightParams:
-    """From the mission and a :class:`model.trajectory.TrajectorySteps`."""
+    """From the mission and a :class:`model.trajectory.TrajectorySteps`. The terminal
+    targets are those of the insertion apsis (``mission.h_insertion``, ``mission.v_target``;
+    the paper's 100 km circle for its mission)."""
     up, horiz, r0, v0 = launch_frame(mission)
+    east, north = site_frame(mission)
     pad = kepler.conic(r0[None, :], v0[None, :], mission.mu)
     return FlightParams(
-        float(mission.mu), float(mission.R_moon), float(mission.g0), float(mission.k_blt), float(mission.h_target),
+        float(mission.mu), float(mission.R_moon), float(mission.g0), float(mission.k_blt), float(mission.h_insertion),
         float(mission.v_target), math.radians(mission.inclination_target_deg), *map(float, up), *map(float, horiz),
         *map(float, r0), *map(float, v0), float(pad["r_periapsis"][0] - mission.R_moon),
         float(pad["r_apoapsis"][0] - mission.R_moon), float(pad["inclination"][0]), int(steps.vertical),
-        int(steps.pitch_over), int(steps.blt), int(steps.insertion), int(steps.newton), float(steps.blt_angle_fraction))
+        int(steps.pitch_over), int(steps.blt), int(steps.insertion), int(steps.newton), float(steps.blt_angle_fraction),
+        0 if mission.planar else 1, 1 if mission.launch_azimuth_deg is None else 0,
+        math.radians(mission.launch_latitude_deg), *map(float, east), *map(float, north))
 
 
 class FlightColumns(NamedTuple):
@@ -201,10 +219,11 @@ def flight_columns() -> FlightColumns:
 #: rows of the per-design flight outputs (the (len(FLIGHT_FIELDS), N) block of the kernel)
 FLIGHT_FIELDS = ("dh", "dv", "dtheta", "di", "h_f", "v_f", "fpa_f", "m_f", "r_f_x", "r_f_y", "r_f_z", "v_f_x",
                  "v_f_y", "v_f_z", "t_LO", "theta_blt_i", "a_x_max_g", "tvc_max_deg", "v_i", "dv_grav", "dv_mis",
-                 "dv_prop", "periapsis_alt", "apoapsis_alt", "inclination", "hyperbolic", "reason")
+                 "dv_prop", "periapsis_alt", "apoapsis_alt", "inclination", "hyperbolic", "reason", "h_min",
+                 "launch_azimuth_deg")
 (F_DH, F_DV, F_DTHETA, F_DI, F_H_F, F_V_F, F_FPA_F, F_M_F, F_R_F_X, F_R_F_Y, F_R_F_Z, F_V_F_X, F_V_F_Y, F_V_F_Z,
  F_T_LO, F_THETA_BLT_I, F_A_X_MAX_G, F_TVC_MAX_DEG, F_V_I, F_DV_GRAV, F_DV_MIS, F_DV_PROP, F_PERIAPSIS_ALT,
- F_APOAPSIS_ALT, F_INCLINATION, F_HYPERBOLIC, F_REASON) = range(len(FLIGHT_FIELDS))
+ F_APOAPSIS_ALT, F_INCLINATION, F_HYPERBOLIC, F_REASON, F_H_MIN, F_AZIMUTH_DEG) = range(len(FLIGHT_FIELDS))
 
 #: columns of a recorded history row (design 0 with record=True)
 RECORD_FIELDS = ("t",) + tuple(f"y{k}" for k in range(_NSTATE)) + ("a_x", "elevation_sin", "thrust", "phase")
@@ -212,16 +231,21 @@ REC_T, REC_Y, REC_AX, REC_SN, REC_F, REC_PHASE = 0, 1, 1 + _NSTATE, 2 + _NSTATE,
 
 # rows of the per-lane guidance block g[., lane]
 (G_H_LO, G_TH_PO, G_T_PO, G_TH_F, G_XI, G_T_1, G_T_CO, G_TH_ORB, G_T_2, G_M0, G_T_LO, G_T_PO_EFF, G_T_BLT_I,
- G_D_BLT, G_KXI, G_TAN_I, G_TAN_F, G_SIN_ORB, G_COS_ORB, G_THETA_BLT_I, G_COAST_E) = range(21)
-N_GUIDANCE = 21
+ G_D_BLT, G_KXI, G_TAN_I, G_TAN_F, G_SIN_ORB, G_COS_ORB, G_THETA_BLT_I, G_COAST_E, G_HORIZ_X, G_HORIZ_Y, G_HORIZ_Z,
+ G_AZIMUTH) = range(25)
+N_GUIDANCE = 25
 # entries of the RK4 control array (int64; array entries rather than call arguments so that
 # numba compiles one rk4_phase, not one per constant phase id and flag)
 CTL_PHASE, CTL_STEPS, CTL_TVC, CTL_SKIP_FIRST_R, CTL_RECORD = range(5)
 N_CTL = 5
 # rows of a sample block (thrust, mass flow, direction) at one time per lane
 S_F, S_MD, S_D0, S_D1, S_D2 = range(5)
-# rows of the tracker block
-T_AX_MAX, T_COS_MIN, T_R_MIN = range(3)
+# rows of the tracker block (T_R_POST: the lowest radius after the pitch-over, BLT, coast
+# and insertion: the terrain clearance of docs/missions.md)
+T_AX_MAX, T_COS_MIN, T_R_MIN, T_R_POST = range(4)
+N_TRACK = 4
+#: measured pitch-over passes of the azimuth solve before the flown one (docs/missions.md)
+AZIMUTH_PASSES = 3
 
 
 # ----------------------------------------------------------------------------------
@@ -273,7 +297,7 @@ def direction(phase, t, g, l, fp):
     if phase == PHASE_PITCH_OVER:  # Eq. 30
         th = 0.5 * math.pi + (g[G_TH_PO, l] - 0.5 * math.pi) * (t - g[G_T_LO, l]) / g[G_T_PO_EFF, l]
         s, c = math.sin(th), math.cos(th)
-        return s * fp.up_x + c * fp.horiz_x, s * fp.up_y + c * fp.horiz_y, s * fp.up_z + c * fp.horiz_z
+        return s * fp.up_x + c * g[G_HORIZ_X, l], s * fp.up_y + c * g[G_HORIZ_Y, l], s * fp.up_z + c * g[G_HORIZ_Z, l]
     if phase == PHASE_BLT:
         # Eqs. 31-32: tan theta = num / den; (sin, cos) from the two without trigonometry
         tau = clip_nan((t - g[G_T_BLT_I, l]) / g[G_D_BLT, l], 0.0, 1.0)
@@ -343,6 +367,8 @@ def rk4_phase(nl, ctl, tn, y, Fb, Mb, K, Tb, cb, ilb, g, fp, trk, rec, rec_n, t_
                 trk[T_COS_MIN, l] = min_nan(trk[T_COS_MIN, l], d[12])
             if not (skip_first_r and j == 0):
                 trk[T_R_MIN, l] = min_nan(trk[T_R_MIN, l], d[10])
+            if phase >= PHASE_BLT:
+                trk[T_R_POST, l] = min_nan(trk[T_R_POST, l], d[10])
             if rec_on and l == 0:
                 if kind == _RTN:
                     sn = cur[S_D0, 0]
@@ -549,17 +575,20 @@ def blt(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, rec_n, rec_o
 
 
 @njit(inline="always")
-def coast(nl, y, g, reason, fp, rec, rec_n, rec_on):
+def coast(nl, y, g, reason, fp, trk, rec, rec_n, rec_on):
     """Phase 3: exact Kepler propagation over t_co; the coast's gravity loss is its
-    change of speed. Flags an arc that passes below the surface."""
+    change of speed. Flags an arc that passes below the surface; its lowest radius
+    enters the tracker's T_R_POST."""
     for l in range(nl):
         rx, ry, rz, vx, vy, vz = y[0, l], y[1, l], y[2, l], y[3, l], y[4, l], y[5, l]
         t_co = g[G_T_CO, l]
         g[G_COAST_E, l] = kepler.conic_scalar(rx, ry, rz, vx, vy, vz, fp.mu)[3]
         x1, y1, z1, u1, v1, w1 = kepler.propagate_scalar(rx, ry, rz, vx, vy, vz, t_co, fp.mu)
         r1n = math.sqrt(x1 * x1 + y1 * y1 + z1 * z1)
-        if not (kepler.min_radius_scalar(rx, ry, rz, vx, vy, vz, t_co, fp.mu, r1n) >= fp.R):
+        r_low = kepler.min_radius_scalar(rx, ry, rz, vx, vy, vz, t_co, fp.mu, r1n)
+        if not (r_low >= fp.R):
             _flag(reason, l, FLIGHT_HIT_SURFACE_COAST)
+        trk[T_R_POST, l] = min_nan(trk[T_R_POST, l], r_low)
         y[_X, l], y[_Y, l], y[_Z, l], y[_VX, l], y[_VY, l], y[_VZ, l] = x1, y1, z1, u1, v1, w1
         y[_IGRAV, l] += math.sqrt(u1 * u1 + v1 * v1 + w1 * w1) - math.sqrt(vx * vx + vy * vy + vz * vz)
         if rec_on and l == 0:
@@ -617,7 +646,7 @@ def flight_lanes(i0, nl, B, x, cols, F1, MD1, dur1, c1, F2, MD2, dur2, c2, m0, f
     il1 = np.empty(B)
     il2 = np.empty(B)
     y = np.empty((_NSTATE, B))
-    trk = np.empty((3, B))
+    trk = np.empty((N_TRACK, B))
     n_max = max(fp.vertical, fp.pitch_over, fp.blt, fp.insertion, 1) + 1
     tn = np.empty((B, n_max))
     tau = np.empty(n_max)
@@ -687,16 +716,102 @@ def flight_lanes(i0, nl, B, x, cols, F1, MD1, dur1, c1, F2, MD2, dur2, c2, m0, f
         trk[T_AX_MAX, l] = -math.inf
         trk[T_COS_MIN, l] = 1.0
         trk[T_R_MIN, l] = math.inf
+        trk[T_R_POST, l] = math.inf
+        g[G_HORIZ_X, l], g[G_HORIZ_Y, l], g[G_HORIZ_Z, l] = fp.horiz_x, fp.horiz_y, fp.horiz_z
+        g[G_AZIMUTH, l] = math.atan2(fp.horiz_x * fp.east_x + fp.horiz_y * fp.east_y + fp.horiz_z * fp.east_z,
+                                     fp.horiz_x * fp.north_x + fp.horiz_y * fp.north_y + fp.horiz_z * fp.north_z)
     # ---- the five phases ---------------------------------------------------------------
     vertical_rise(nl, y, g, reason, Fb1, Mb1, K1, T1, cb1, il1, fp, trk, tn, rec, rec_n, rec_on, work, ctl)
+    if fp.azimuth_solve:
+        solve_azimuth(nl, y, g, reason, Fb1, Mb1, K1, T1, cb1, il1, fp, trk, tn, rec, rec_n, work, ctl)
     pitch_over(nl, y, g, reason, Fb1, Mb1, K1, T1, cb1, il1, fp, trk, tn, rec, rec_n, rec_on, work, ctl)
     blt(nl, y, g, reason, Fb1, Mb1, K1, T1, cb1, il1, fp, trk, tn, rec, rec_n, rec_on, work, ctl, tau, ang)
-    coast(nl, y, g, reason, fp, rec, rec_n, rec_on)
+    coast(nl, y, g, reason, fp, trk, rec, rec_n, rec_on)
     insertion(nl, y, g, reason, Fb2, Mb2, K2, T2, cb2, il2, fp, trk, tn, rec, rec_n, rec_on, work, ctl)
     # ---- terminal quantities -----------------------------------------------------------
     for l in range(nl):
         i = i0 + l
         terminal(out, i, y, l, g, trk, reason[l], v_i, m0[i], fp)
+
+
+@njit(inline="always")
+def _set_azimuth(g, l, psi, fp):
+    """Lane ``l`` pitches over towards azimuth ``psi`` [rad from north, 90 deg = east]."""
+    s, c = math.sin(psi), math.cos(psi)
+    g[G_AZIMUTH, l] = psi
+    g[G_HORIZ_X, l] = s * fp.east_x + c * fp.north_x
+    g[G_HORIZ_Y, l] = s * fp.east_y + c * fp.north_y
+    g[G_HORIZ_Z, l] = s * fp.east_z + c * fp.north_z
+
+
+@njit(inline="always")
+def _inclination(y, l):
+    hx = y[1, l] * y[5, l] - y[2, l] * y[4, l]
+    hy = y[2, l] * y[3, l] - y[0, l] * y[5, l]
+    hz = y[0, l] * y[4, l] - y[1, l] * y[3, l]
+    return math.acos(clip_nan(hz / math.sqrt(hx * hx + hy * hy + hz * hz), -1.0, 1.0))
+
+
+@njit
+def solve_azimuth(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, rec_n, work, ctl):
+    """The launch azimuth of each lane whose orbit plane has the target inclination
+    (mission azimuth auto; docs/missions.md, "Inclined targets").
+
+    After the pitch-over the guidance stays in the plane of r and v (RTN, psi_R = 0) and
+    the coast is a conic, so the final inclination is that of the state at the end of
+    the pitch-over. The vertical rise does not depend on the azimuth; the pitch-over is
+    flown :data:`AZIMUTH_PASSES` times from the same state: with the spherical azimuth
+    psi_0 (sin psi_0 = cos i / cos latitude, the north-bound branch), then with the
+    azimuth that turns the measured horizontal velocity (the site's rotation velocity plus
+    the thrust's part along psi_0) onto the target direction, then by secant steps on the
+    measured inclination. The lane's azimuth after the last pass is the one flown
+    (~1e-10 deg from the target on the shipped designs). Every lane's passes use only its
+    own numbers: the result does not depend on the batch."""
+    y0 = y.copy()
+    trk0 = trk.copy()
+    rec_n0 = rec_n[0]
+    w = math.sqrt(fp.v0_x ** 2 + fp.v0_y ** 2 + fp.v0_z ** 2)  # the site's rotation speed, east
+    beta = math.asin(clip_nan(math.cos(fp.i_target) / math.cos(fp.lat), -1.0, 1.0))
+    ue, un = math.sin(beta), math.cos(beta)  # target direction of the horizontal velocity (east, north)
+    prev_psi = np.empty(nl)
+    prev_f = np.empty(nl)
+    for l in range(nl):
+        _set_azimuth(g, l, beta, fp)
+    for p in range(AZIMUTH_PASSES):
+        for l in range(nl):
+            for k in range(_NSTATE):
+                y[k, l] = y0[k, l]
+            for k in range(N_TRACK):
+                trk[k, l] = trk0[k, l]
+        pitch_over(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, rec_n, False, work, ctl)
+        for l in range(nl):
+            psi = g[G_AZIMUTH, l]
+            f = _inclination(y, l) - fp.i_target
+            if p == 0:
+                # the thrust's horizontal velocity H along the flown direction, then the
+                # direction d with w e + H d along the target direction (a triangle)
+                ve = y[3, l] * fp.east_x + y[4, l] * fp.east_y + y[5, l] * fp.east_z
+                vn = y[3, l] * fp.north_x + y[4, l] * fp.north_y + y[5, l] * fp.north_z
+                H = (ve - w) * math.sin(psi) + vn * math.cos(psi)
+                wu = w * ue
+                disc = H * H - w * w + wu * wu
+                new = psi
+                if H > 0.0 and disc >= 0.0:
+                    lam = wu + math.sqrt(disc)
+                    new = math.atan2(lam * ue - w, lam * un)
+            else:
+                df = f - prev_f[l]
+                new = psi - f * (psi - prev_psi[l]) / df if df != 0.0 else psi
+            if not math.isfinite(new):
+                new = psi
+            prev_psi[l], prev_f[l] = psi, f
+            _set_azimuth(g, l, new, fp)
+    for l in range(nl):
+        for k in range(_NSTATE):
+            y[k, l] = y0[k, l]
+        for k in range(N_TRACK):
+            trk[k, l] = trk0[k, l]
+    rec_n[0] = rec_n0
 
 
 @njit(inline="always")
@@ -736,7 +851,9 @@ def terminal(out, i, y, l, g, trk, reason, v_i, m0_input, fp):
     out[F_DH, i] = abs(h_f - fp.h_target)
     out[F_DV, i] = abs(v_f - fp.v_target)
     out[F_DTHETA, i] = abs(fpa - 0.0)  # theta_obj = 0: circular target (Sec. 3.3)
-    out[F_DI, i] = abs(out_of_plane - fp.i_target)
+    # the paper's out-of-plane angle where the flight is in the target plane by
+    # construction; else the osculating orbit's inclination error (docs/missions.md)
+    out[F_DI, i] = abs(inc - fp.i_target) if fp.di_inclination else abs(out_of_plane - fp.i_target)
     out[F_H_F, i] = h_f
     out[F_V_F, i] = v_f
     out[F_FPA_F, i] = fpa
@@ -756,6 +873,8 @@ def terminal(out, i, y, l, g, trk, reason, v_i, m0_input, fp):
     out[F_INCLINATION, i] = inc
     out[F_HYPERBOLIC, i] = 1.0 if hyperbolic else 0.0
     out[F_REASON, i] = reason
+    out[F_H_MIN, i] = (trk[T_R_POST, l] - fp.R) if not _is_pad_fill(reason) else 0.0
+    out[F_AZIMUTH_DEG, i] = math.degrees(g[G_AZIMUTH, l]) % 360.0
 
 
 @njit(inline="always")
@@ -774,10 +893,21 @@ def record_buffer(steps) -> tuple[np.ndarray, np.ndarray]:
     return np.empty((rows, len(RECORD_FIELDS))), np.zeros(1, dtype=np.int64)
 
 
+def site_frame(mission: Mission):
+    """Launch-site east and north unit vectors (the azimuth's frame, Eq. 28)."""
+    lat = np.radians(mission.launch_latitude_deg)
+    east = np.array([0.0, 1.0, 0.0])
+    north = np.array([-np.sin(lat), 0.0, np.cos(lat)])
+    return east, np.where(np.abs(north) < 1e-15, 0.0, north)
+
+
 def launch_frame(mission: Mission):
     """Launch-site up and horizontal (azimuth) unit vectors, r0 and v0 = omega x r0 (Eq. 28)."""
     lat = np.radians(mission.launch_latitude_deg)
-    psi = np.radians(mission.launch_azimuth_deg)
+    # auto azimuth: the spherical first guess; the kernel solves each design's (solve_azimuth)
+    psi = np.radians(mission.launch_azimuth_deg if mission.launch_azimuth_deg is not None else
+                     np.degrees(np.arcsin(np.clip(np.cos(np.radians(mission.inclination_target_deg)) / np.cos(lat),
+                                                  -1.0, 1.0))))
     up = np.array([np.cos(lat), 0.0, np.sin(lat)])
     east = np.array([0.0, 1.0, 0.0])
     north = np.array([-np.sin(lat), 0.0, np.cos(lat)])

@@ -18,6 +18,7 @@ from .design import DESIGN_SPACE, Design
 from .geometry import RocketGeometry, build_layout
 from .jit import njit
 from .kernel import KernelOutput
+from .mission import DEFAULT_MISSION, Mission
 from .propellants import get_propellant, load_table
 from .structures import StructureResult, StructureSettings, structure_result
 
@@ -65,7 +66,7 @@ class MotorResult:
     m_f: np.ndarray  #: m_u + m_s [kg]
     table7: dict  #: F_max [N], OF_avg, p_c_avg [Pa], r_dot_avg [m/s], Isp_avg [s], I_tot [N s]
     reason: np.ndarray  #: (N,) MotorReason codes
-    payload: float = 500.0
+    payload: float = DEFAULT_MISSION.payload  #: m_u [kg]
     settings: dict = field(default_factory=dict)
 
     @property
@@ -119,15 +120,16 @@ def time_integral(burn: bl.BurnHistory, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def sanitize(x, propellant: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(x, bad, xs): the (N, 16) designs as floats, the (N,) mask of rows out of bounds or
-    not finite, and x with those rows replaced by the centre of the box (so that the
-    arithmetic stays finite; their reason code says why they are not evaluated)."""
+def sanitize(x, propellant: str, mission: Mission | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, bad, xs): the (N, 16) designs as floats, the (N,) mask of rows out of bounds
+    (the bounds of ``mission``, default Table 3) or not finite, and x with those rows
+    replaced by the centre of the box (so that the arithmetic stays finite; their reason
+    code says why they are not evaluated)."""
     x = np.atleast_2d(np.array(x, dtype=float))
     if x.ndim != 2 or x.shape[1] != len(DESIGN_SPACE):
         raise ValueError(f"design array has {x.shape[-1]} columns; expected {len(DESIGN_SPACE)}")
-    bad = DESIGN_SPACE.out_of_bounds(x, propellant)
-    lo, hi = DESIGN_SPACE.bounds(propellant)
+    lo, hi = DESIGN_SPACE.bounds(propellant, mission)
+    bad = ~(np.isfinite(x) & (x >= lo) & (x <= hi)).all(axis=1)
     return x, bad, np.where(bad[:, None], 0.5 * (lo + hi), x)
 
 
@@ -151,7 +153,8 @@ def evaluate_motor(
     x,
     propellant: str,
     *,
-    payload: float = 500.0,
+    payload: float | None = None,
+    mission: Mission = DEFAULT_MISSION,
     ballistics_settings: bl.BallisticsSettings = bl.BallisticsSettings(),
     structure_settings: StructureSettings = StructureSettings(),
 ) -> MotorResult:
@@ -160,10 +163,13 @@ def evaluate_motor(
     Parameters
     ----------
     x : (N, 16) array in :data:`model.design.DESIGN_SPACE` order (or (16,)).
-    propellant : "lox-wax" or "h2o2-hdpe".
+    propellant : a registered name or a propellant file.
+    payload : m_u [kg] in the mass budget (default the mission's).
+    mission : its payload and its design-space bounds (default the paper's).
     """
     prop = get_propellant(propellant)
-    x, bad, xs = sanitize(x, prop.name)
+    payload = mission.payload if payload is None else float(payload)
+    x, bad, xs = sanitize(x, prop.name, mission)
     out = kernel.run(xs, bad, prop, load_table(prop.name), ballistics_settings, structure_settings, payload)
     return motor_result(prop, x, out, payload)
 

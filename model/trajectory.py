@@ -145,9 +145,12 @@ class TrajectorySteps:
 class TrajectoryResult:
     """Per-design outputs, all (N,) unless noted.  SI units, angles in rad.
 
-    Terminal errors (Sec. 3.3): ``dh`` = |h_f - h_target| [m], ``dv`` = |v_f - v_circ|
-    [m/s], ``dtheta`` = |fpa_f - 0| with fpa_f = asin(r_hat . v_hat) [rad], ``di`` =
-    |asin(v_hat . z_hat) - i_target| [rad] (out-of-plane angle of the velocity).
+    Terminal errors (Sec. 3.3) at the target's insertion apsis (docs/missions.md): ``dh`` =
+    |h_f - h_insertion| [m], ``dv`` = |v_f - v_target| (the target's speed there) [m/s],
+    ``dtheta`` = |fpa_f - 0| with fpa_f = asin(r_hat . v_hat) [rad], ``di`` =
+    |asin(v_hat . z_hat) - i_target| [rad] (out-of-plane angle of the velocity) where the
+    flight is in the target plane by construction (``mission.planar``), else
+    |inclination - i_target|.
     Losses (Table 5), over the whole flight including the coast:
     v_f - v_i = dv_prop + dv_grav + dv_mis.
     """
@@ -175,6 +178,9 @@ class TrajectoryResult:
     inclination: np.ndarray  #: [rad] of the final osculating orbit
     hyperbolic: np.ndarray  #: bool: the coast or final conic is open (e >= 1); flown anyway
     reason: np.ndarray  #: int FlightReason codes
+    #: lowest altitude after the pitch-over (BLT and insertion nodes, the coast exactly) [m]
+    h_min: np.ndarray | None = None
+    launch_azimuth_deg: np.ndarray | None = None  #: flown azimuth psi_T (solved if the mission's is auto) [deg]
     history: dict | None = field(default=None)
 
     @property
@@ -194,7 +200,8 @@ def trajectory_result(out: np.ndarray, rec: np.ndarray | None, mission: Mission)
         theta_blt_i=row["theta_blt_i"], a_x_max_g=row["a_x_max_g"], tvc_max_deg=row["tvc_max_deg"], v_i=row["v_i"],
         dv_grav=row["dv_grav"], dv_mis=row["dv_mis"], dv_prop=row["dv_prop"], periapsis_alt=row["periapsis_alt"],
         apoapsis_alt=row["apoapsis_alt"], inclination=row["inclination"], hyperbolic=row["hyperbolic"] != 0.0,
-        reason=row["reason"].astype(np.int64), history=history)
+        reason=row["reason"].astype(np.int64), h_min=row["h_min"], launch_azimuth_deg=row["launch_azimuth_deg"],
+        history=history)
 
 
 def fly(x: np.ndarray, burn1: BurnProfile, burn2: BurnProfile, m0: np.ndarray,
