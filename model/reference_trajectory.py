@@ -43,7 +43,9 @@ def reference_fly(x_row, thrust_fn: Callable, mdot_fn: Callable, t_1: float, t_b
     Returns
     -------
     dict with ``r_f``, ``v_f_vec`` (3,), ``h_f``, ``v_f``, ``fpa_f`` [rad], ``m_f``, ``t_LO``,
-    ``theta_blt_i``, ``dv_prop``, ``dv_mis``, ``dv_grav``, ``v_i``, ``inclination``.
+    ``theta_blt_i``, ``dv_prop``, ``dv_mis``, ``dv_grav``, ``v_i``, ``inclination``, ``h_min``
+    (the lowest altitude after the pitch-over: BLT and insertion from the dense output at
+    2,000 points each, the coast's exact minimum).
     """
     x_row = np.asarray(x_row, dtype=float).reshape(-1)
     col = lambda n: float(x_row[DESIGN_SPACE.index(n)])  # noqa: E731
@@ -116,8 +118,10 @@ def reference_fly(x_row, thrust_fn: Callable, mdot_fn: Callable, t_1: float, t_b
                          / (kxi + (1.0 - kxi) * tau))
 
     blt = rtn(th_blt)
-    sol = solve_ivp(lambda t, s: rhs(t, s, thrust_fn(t), mdot_fn(t), blt), (t_bi, t_1), s, **kw)
+    sol = solve_ivp(lambda t, s: rhs(t, s, thrust_fn(t), mdot_fn(t), blt), (t_bi, t_1), s, dense_output=True, **kw)
     s = sol.y[:, -1].copy()
+    dense = sol.sol(np.linspace(t_bi, t_1, 2000))[0:3]
+    r_low = float(np.linalg.norm(dense, axis=0).min())
 
     # coast
     speed0 = np.linalg.norm(s[3:6])
@@ -127,13 +131,15 @@ def reference_fly(x_row, thrust_fn: Callable, mdot_fn: Callable, t_1: float, t_b
         sol = solve_ivp(lambda t, q: np.concatenate([q[3:6], -mu * q[0:3] / np.linalg.norm(q[0:3]) ** 3]),
                         (0.0, t_co), s[0:6], method="DOP853", rtol=1e-13, atol=1e-8)
         r1, v1 = sol.y[0:3, -1], sol.y[3:6, -1]
+    r_low = min(r_low, float(kepler.min_radius_during(s[0:3], s[3:6], t_co, mu)[0]))
     s[0:3], s[3:6] = r1, v1
     s[9] += np.linalg.norm(v1) - speed0
 
     # circularisation burn at constant theta_orb
     ins = rtn(lambda t: th_orb)
-    sol = solve_ivp(lambda t, s: rhs(t, s, f2(t), md2(t), ins), (0.0, t_2), s, **kw)
+    sol = solve_ivp(lambda t, s: rhs(t, s, f2(t), md2(t), ins), (0.0, t_2), s, dense_output=True, **kw)
     s = sol.y[:, -1]
+    r_low = min(r_low, float(np.linalg.norm(sol.sol(np.linspace(0.0, t_2, 2000))[0:3], axis=0).min()))
 
     r, v = s[0:3], s[3:6]
     rn, vn = np.linalg.norm(r), np.linalg.norm(v)
@@ -141,5 +147,5 @@ def reference_fly(x_row, thrust_fn: Callable, mdot_fn: Callable, t_1: float, t_b
     return {
         "r_f": r, "v_f_vec": v, "h_f": rn - R, "v_f": vn, "fpa_f": float(np.arcsin(r @ v / (rn * vn))),
         "m_f": s[6], "t_LO": t_LO, "theta_blt_i": theta_i, "dv_prop": s[7], "dv_mis": s[8], "dv_grav": s[9],
-        "v_i": float(np.linalg.norm(v0)), "inclination": float(el["inclination"][0]),
+        "v_i": float(np.linalg.norm(v0)), "inclination": float(el["inclination"][0]), "h_min": r_low - R,
     }
