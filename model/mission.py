@@ -398,6 +398,11 @@ class Mission:
         return (f"{self.payload:g} kg to {orbit}, i {self.inclination_target_deg:g} deg, from {site}"
                 + (f"; {', '.join(extra)}" if extra else ""))
 
+    def orbit_label(self) -> str:
+        """'100 km' or '100 x 1630 km' (the target orbit's altitudes)."""
+        hp, ha = self.h_periapsis_target / 1e3, self.h_apoapsis_target / 1e3
+        return f"{hp:g} km" if self.circular else f"{hp:g} x {ha:g} km"
+
     def label(self) -> str:
         """A short form for tables: '500 kg, 100 km', '300 kg, 100x1630 km, i 30, lat 30'."""
         hp, ha = self.h_periapsis_target / 1e3, self.h_apoapsis_target / 1e3

@@ -148,3 +148,30 @@ def test_slider_through_page_updates_readouts(explorer, capfd):
     assert session.errors == []
     err = capfd.readouterr().err
     assert "Traceback" not in err and "exception" not in err.lower()
+
+
+def test_mission_panel_payload_changes_lambda_and_m0(explorer):
+    """Issue 12: type a payload into the Mission panel; the page's lambda and m_0 become
+    those of the design evaluated for the new mission."""
+    from model.mission_file import mission_from_keys
+
+    app, page = explorer
+    page.goto(app.url)
+    page.wait_for_function("document.body.innerText.includes('λ =')", timeout=45000)
+    session = _wait(lambda: next(iter(app.sessions.values()), None))
+    assert session.wait_idle(30)
+    before = evaluate_design(session.design, session.mission).report(0)
+    _wait(lambda: f"λ = {before['lambda']:.4f}" in _body(page))
+    page.get_by_role("tab", name="Mission").click()
+    box = page.get_by_label("Payload [kg]")
+    box.fill("300")
+    box.press("Enter")
+    _wait(lambda: session.mission.payload == 300.0)
+    assert session.wait_idle(30)
+    assert session.mission == mission_from_keys({"payload-kg": 300.0})
+    rep = evaluate_design(session.design, session.mission).report(0)
+    assert rep["lambda"] != before["lambda"] and rep["m_0"] < before["m_0"]
+    _wait(lambda: f"λ = {rep['lambda']:.4f}" in _body(page))
+    assert f"{rep['m_0']:.2f}" in _body(page)
+    page.screenshot(path=str(ARTIFACTS / "explorer_mission.png"))
+    assert session.errors == []

@@ -307,3 +307,51 @@ def test_flown_history_stops_at_the_surface():
     alt = h["altitude"]
     assert np.all(alt[1:-1] >= 0.0) and alt[-1] < 0.0 and len(alt) < len(ev.flight.history["altitude"])
     assert all(len(h[k]) == len(alt) for k in ("t", "r", "phase", "speed"))
+
+
+# ------------------------------------------------------------------ the Mission panel (issue 12)
+def test_mission_panel_payload_and_orbit_change_the_evaluation(session):
+    """The Mission panel's widgets make a mission through the CLI's keys and defaults; the
+    design is evaluated for it, the ring and the t_co bound follow, a refused value is shown
+    and changes nothing."""
+    from model.mission_file import mission_from_keys
+
+    panel = session.mission_panel
+    lam0 = shown_lambda(session)
+    m0 = session.view.report["m_0"]
+    panel.w_payload.value = 300.0
+    assert session.wait_idle(30)
+    assert session.mission == mission_from_keys({"payload-kg": 300.0})
+    rep = evaluate_design(session.design, session.mission).report(0)
+    assert shown_lambda(session) == pytest.approx(rep["lambda"], abs=5e-5) and shown_lambda(session) != lam0
+    assert session.view.report["m_0"] == pytest.approx(rep["m_0"]) and rep["m_0"] < m0
+    assert rep["lambda"] == pytest.approx(300.0 / rep["m_0"], rel=1e-12)
+    # a high ellipse: the t_co slider's bound follows the mission, the ring is the ellipse
+    panel.w_apo.value = 1630.0
+    panel.w_insertion.value = "apoapsis"
+    assert session.wait_idle(30)
+    m = session.mission
+    assert (m.h_apoapsis_target, m.insertion_apsis, m.payload) == (1630e3, "apoapsis", 300.0)
+    it = DESIGN_SPACE.index("t_co")
+    assert session.w_sliders["t_co"].max == pytest.approx(DESIGN_SPACE.bounds("lox-wax", m)[1][it])
+    assert session.w_sliders["t_co"].max > 4000.0
+    ring = np.linalg.norm(scene.target_orbit_ring(m, scene.RING_POINTS), axis=1) - m.R_moon
+    assert ring.max() == pytest.approx(1630e3) and ring.min() == pytest.approx(100e3)
+    assert session.scene_view.mission == m
+    # the site: the inclination follows |latitude|; a limit shows in the constraints
+    panel.w_lat.value = 20.0
+    panel.w_clear.value = 2000.0
+    assert session.wait_idle(30)
+    assert session.mission.inclination_target_deg == 20.0 and session.mission.min_altitude == 2000.0
+    assert "min altitude" in session.w_constraints.content
+    # refused: the mission stays
+    before = session.mission
+    panel.w_inc.value = 5.0
+    assert session.mission == before and "unreachable" in panel.w_msg.content
+    panel.w_inc.value = 20.0
+    assert session.wait_idle(30)
+    # a shipped file
+    panel.w_file.value = "orbit-50km"
+    assert session.wait_idle(30)
+    assert session.mission == mission_from_keys({"orbit-km": 50})
+    assert session.errors == []

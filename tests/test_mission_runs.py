@@ -161,3 +161,22 @@ def test_trade_bad_arguments(argv, words, tmp_path, capsys):
     assert rc == 2
     for w in words:
         assert w in err, (w, err)
+
+
+def test_the_rerun_stream_draws_the_missions_ring(tmp_path):
+    """A session flown for an elliptic mission logs that ellipse as its target ring."""
+    import numpy as np
+
+    from explorer.recording.sessions import run_session
+    from test_streaming import read_rrd
+
+    m = mission_from_keys({"periapsis-km": 100, "apoapsis-km": 1630})
+    _, rec = run_session("lox-wax", particles=12, iterations=1, seed=0, sessions_dir=tmp_path, mission=m,
+                         overhead_budget=None)
+    ents = read_rrd(rec.rrd_path)
+    batch = ents["/scene/target_orbit"]["batches"]
+    strips = [s for b in batch for col in b.schema.names if col.endswith("strips") for s in b.column(col).to_pylist()
+              if s]
+    pts = np.array([p for s in strips for p in s[0]], float)  # km
+    alt = np.linalg.norm(pts, axis=1) - m.R_moon / 1e3
+    assert alt.min() == pytest.approx(100.0, abs=0.5) and alt.max() == pytest.approx(1630.0, abs=0.5)

@@ -160,7 +160,10 @@ class OptimisePanel:
             if live is not None:
                 self.w_link.content = (f'<a href="{html.escape(live.url)}" target="_blank" rel="noopener">'
                                        f'open the live rerun viewer</a>')
+            # the tab's mission (its Mission panel): the run, its session and its rerun ring
+            mission = getattr(self.api, "mission", None)
             d, rec = run_session(prop, iterations=iterations, seed=seed, options=options,
+                                 **({"mission": mission} if mission is not None else {}),
                                  sessions_dir=self.sessions_dir, live=live, stop=self.stop_event,
                                  on_best=self._on_best, callbacks=[self._progress(iterations)])
             self.result, self.recorder = d, rec

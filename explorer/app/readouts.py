@@ -27,7 +27,7 @@ def headline_markdown(vd: ViewData) -> str:
     r = vd.report
     ok = vd.reason == Reason.FEASIBLE
     status = "**FEASIBLE**: " if ok else f"**NOT FEASIBLE** ({Reason(vd.reason).name}): "
-    return (f"{status}{reason_text(vd.reason)}\n\n"
+    return (f"{status}{reason_text(vd.reason, vd.evaluation.mission)}\n\n"
             f"| λ = m_u/m_0 | m_0 [kg] | m_f [kg] | cost |\n|---|---|---|---|\n"
             f"| λ = {_fmt(report_value(r, 'lambda'), '.4f')} | {_fmt(report_value(r, 'm_0'), '.2f')} "
             f"| {_fmt(report_value(r, 'm_f'), '.2f')} | {_fmt(report_value(r, 'cost'), '.5g')} |")
@@ -50,7 +50,18 @@ def constraint_rows(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> list[tu
         else:
             ok = bool(v <= tol)
         out.append((n, v, tol, u, ok))
-    out.append(("max TVC angle", report_value(r, "tvc_max_deg"), float("nan"), "deg", None))
+    # the mission's optional limits (issue 12): the TVC angle (shown without one), the
+    # inclination where it is in the cost, the clearance where it is set
+    tvc, tvc_lim = report_value(r, "tvc_max_deg"), mission.tvc_limit_deg
+    out.append(("max TVC angle", tvc, float("nan") if tvc_lim is None else tvc_lim, "deg",
+                None if tvc_lim is None or not flew or not np.isfinite(tvc) else bool(tvc <= tvc_lim)))
+    if not mission.planar:
+        di = report_value(r, "di_deg")
+        out.append(("di", di, mission.tol_i_deg, "deg", None if not flew or not np.isfinite(di) else bool(di <= mission.tol_i_deg)))
+    if mission.min_altitude is not None:
+        h = report_value(r, "h_min")
+        out.append(("min altitude", h, mission.min_altitude, "m",
+                    None if not flew or not np.isfinite(h) else bool(h >= mission.min_altitude)))
     return out
 
 
@@ -58,7 +69,7 @@ def constraints_markdown(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> st
     lines = ["| constraint | value | limit | |", "|---|---|---|---|"]
     for n, v, tol, u, ok in constraint_rows(vd, mission):
         mark = "n/a" if ok is None else ("**PASS**" if ok else "**FAIL**")
-        lim = "—" if not np.isfinite(tol) else f"≤ {tol:g} {u}"
+        lim = "—" if not np.isfinite(tol) else f"{'≥' if n == 'min altitude' else '≤'} {tol:g} {u}"
         if not vd.motor_ok:
             v = float("nan")
         lines.append(f"| {n} | {_fmt(v, '.4g')} {u} | {lim} | {mark} |")

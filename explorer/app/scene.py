@@ -51,17 +51,23 @@ class SceneView:
         self.h_moon = sc.add_frame("/moon", show_axes=False, visible=False)
         sc.add_icosphere("/moon/surface", radius=R, color=(150, 150, 150), subdivisions=4,
                          cast_shadow=False, receive_shadow=False)
-        ring = target_orbit_ring(mission, RING_POINTS) / MOON_UNIT_M
-        sc.add_line_segments("/moon/target_orbit", points=np.stack([ring[:-1], ring[1:]], axis=1),
-                             colors=(255, 255, 255), thickness=1.5, thickness_units="screen")
-        ro = mission.r_target / MOON_UNIT_M
-        sc.add_label("/moon/target_orbit/label", f"target orbit {mission.h_target / 1e3:g} km",
-                     position=(0.0, -ro, 0.0))
+        self.set_mission(mission)
         self.h_marker = sc.add_icosphere("/moon/marker", radius=2.0, color=(255, 255, 0), position=(R, 0.0, 0.0),
                                          cast_shadow=False, receive_shadow=False)
         self.h_marker_label = sc.add_label("/moon/marker/label", "t = 0 s", position=(0.0, 0.0, 3.0))
         if client is not None:
             self.set_camera(ROCKET)
+
+    def set_mission(self, mission: Mission) -> None:
+        """(Re)draw the target orbit ring and its label for ``mission``."""
+        self.mission = mission
+        ring = target_orbit_ring(mission, RING_POINTS) / MOON_UNIT_M
+        self.scene.add_line_segments("/moon/target_orbit", points=np.stack([ring[:-1], ring[1:]], axis=1),
+                                     colors=(255, 255, 255), thickness=1.5, thickness_units="screen")
+        # the label where the ring crosses -y (a quarter turn from the launch site)
+        q = ring[(len(ring) - 1) * 3 // 4]
+        self.scene.add_label("/moon/target_orbit/label", f"target orbit {mission.orbit_label()}",
+                             position=tuple(float(c) for c in q))
 
     # ------------------------------------------------------------------ views, camera
     def show(self, view: str) -> None:

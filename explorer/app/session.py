@@ -31,6 +31,7 @@ from model.propellants import PROPELLANTS
 
 from . import readouts
 from .charts import add_charts
+from .mission_panel import MissionPanel
 from .scene import COMPARE, VIEWS, SceneView
 from .state import DesignState, clip_to_bounds, default_design, parse_value, switch_propellant
 from .view import ViewData, compute_view, flight_state_at
@@ -129,6 +130,8 @@ class ExplorerSession:
             self.w_play.on_click(lambda _: self.toggle_play())
             self.w_time_readout = gui.add_markdown("")
             self.w_legend = gui.add_markdown(readouts.phase_legend_markdown())
+        with tabs.add_tab("Mission"):
+            self.mission_panel = MissionPanel(gui, self)  # payload, orbit, site, limits (issue 12)
         with tabs.add_tab("Optimise"):
             # Filled by the optimiser panel (issue 6) through ExplorerApp.add_optimise_hook.
             self.optimise_folder = gui.add_folder("Optimise")
@@ -236,7 +239,7 @@ class ExplorerSession:
     def set_variable(self, name: str, value: float, from_widget: bool = False) -> None:
         """Change one variable (clipped into its bounds; a non-finite value is refused)."""
         i = DESIGN_SPACE.index(name)
-        lo, hi = DESIGN_SPACE.bounds(self.design.propellant)
+        lo, hi = DESIGN_SPACE.bounds(self.design.propellant, self.mission)
         if not math.isfinite(value):
             self._message(f"{name} = {value} is not finite; allowed: [{lo[i]:g}, {hi[i]:g}]")
             self._sync_widgets()

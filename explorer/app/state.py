@@ -65,9 +65,10 @@ def saved_session_designs(root: Path | str = "sessions", limit: int = 20) -> dic
     return out
 
 
-def clip_to_bounds(design: Design) -> Design:
-    """``design`` with every variable clipped into its bounds (non-finite -> mid-range)."""
-    lo, hi = DESIGN_SPACE.bounds(design.propellant)
+def clip_to_bounds(design: Design, mission=None) -> Design:
+    """``design`` with every variable clipped into its bounds (those of ``mission``, default
+    Table 3; non-finite -> mid-range)."""
+    lo, hi = DESIGN_SPACE.bounds(design.propellant, mission)
     x = design.to_array()
     x = np.where(np.isfinite(x), np.clip(x, lo, hi), 0.5 * (lo + hi))
     return Design.from_array(x, design.propellant)
@@ -115,6 +116,7 @@ class DesignState:
         self.start = self.design
         self.by_propellant: dict[str, Design] = {self.design.propellant: self.design}
         self.undo_stack: deque[tuple[Design, str | None, float]] = deque(maxlen=UNDO_DEPTH)
+        self.mission = None  #: whose design-space bounds apply (None: Table 3; the Mission panel sets it)
 
     def _push_undo(self, name: str | None) -> None:
         now = time.monotonic()
@@ -141,7 +143,7 @@ class DesignState:
 
     def set_design(self, design: Design, label: str = "", undoable: bool = True) -> Design:
         """Replace the whole design (clipped into its bounds); returns what was set."""
-        design = clip_to_bounds(design)
+        design = clip_to_bounds(design, self.mission)
         with self.lock:
             if undoable:
                 self._push_undo(None)

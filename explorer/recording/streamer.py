@@ -202,7 +202,7 @@ class RerunStreamer:
                                               fill_mode="solid"), static=True)
         ring = target_orbit_ring(m) * _KM
         rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=[1.5],
-                                                      labels=[f"target orbit, h = {m.h_target * _KM:g} km"]),
+                                                      labels=[f"target orbit {m.orbit_label()}"]),
                 static=True)
         rec.log("scene/launch_site", rr.Points3D([launch_site(m) * _KM], radii=[8.0],
                                                  colors=[[255, 60, 60]], labels=["launch site"]), static=True)
