@@ -491,7 +491,8 @@ def plot_trade(path: str | os.PathLike, data: dict) -> Path:
         ax.set_xlabel(f"{key} [{unit}]" if unit else key)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend()
     s = data["settings"]
     fig.suptitle(f"Trade study: optimum against {key} ({s['algorithm']}, population {s['particles']}, "
                  f"{s['iterations']} iterations, seed {s['seed']})", fontsize=10)

@@ -180,3 +180,28 @@ def test_the_rerun_stream_draws_the_missions_ring(tmp_path):
     pts = np.array([p for s in strips for p in s[0]], float)  # km
     alt = np.linalg.norm(pts, axis=1) - m.R_moon / 1e3
     assert alt.min() == pytest.approx(100.0, abs=0.5) and alt.max() == pytest.approx(1630.0, abs=0.5)
+
+
+def test_a_stopped_trade_resumes_from_its_checkpoints_bitwise(tmp_path):
+    """Stop a trade mid-point (as Ctrl-C does): the point keeps its checkpoint, no result;
+    the same trade again continues it and gives the uninterrupted run's result."""
+    import threading
+
+    from model.trade import TradeSettings, run_trade, trade_points
+
+    settings = TradeSettings.default("orbit-km", algorithm="cmaes", particles=12, iterations=6, seed=2)
+    points = trade_points(["lox-wax"], [90.0], settings)
+    stop = threading.Event()
+
+    def progress(index, iteration, total, lam, feasible):
+        if iteration >= 3:
+            stop.set()
+
+    data = run_trade(points, tmp_path / "a", on_progress=progress, stop=stop)
+    assert data["status"] == "stopped" and data["points"] == [] and data["missing"] == [points[0].name]
+    assert (tmp_path / "a" / "points" / f"{points[0].name}.ckpt.npz").exists()
+    again = run_trade(points, tmp_path / "a")
+    ref = run_trade(points, tmp_path / "b")
+    assert again["status"] == "finished" and not (tmp_path / "a" / "points" / f"{points[0].name}.ckpt.npz").exists()
+    strip = lambda p: {k: v for k, v in p.items() if k not in ("wall_s", "reused")}  # noqa: E731
+    assert [strip(p) for p in again["points"]] == [strip(p) for p in ref["points"]]
