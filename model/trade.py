@@ -474,19 +474,20 @@ def plot_trade(path: str | os.PathLike, data: dict) -> Path:
     key = data["settings"]["key"]
     unit = ALL_KEYS[key][1]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120)
+    infeasible = {0: [], 1: []}  # axis -> (x, y) of infeasible optima, drawn after every line
     for k, prop in enumerate(data["settings"]["propellants"]):
         pts = sorted((p for p in data["points"] if p["propellant"] == prop), key=lambda p: p["value"])
         if not pts:
             continue
         x = [p["value"] for p in pts]
         col = f"C{k}"
-        for ax, name in zip(axes, ("lambda", "m_0")):
+        for i, (ax, name) in enumerate(zip(axes, ("lambda", "m_0"))):
             y = [p[name] for p in pts]
             ax.plot(x, y, "o-", color=col, lw=1.4, ms=4, label=prop)
-            bad = [(xi, yi) for xi, yi, p in zip(x, y, pts) if not p["feasible"]]
-            if bad:
-                ax.plot(*zip(*bad), "x", color="red", ms=9, mew=2,
-                        label="infeasible optimum" if k == 0 else None)
+            infeasible[i] += [(xi, yi) for xi, yi, p in zip(x, y, pts) if not p["feasible"]]
+    for i, ax in enumerate(axes):
+        if infeasible[i]:  # one legend entry whichever propellant's points they are
+            ax.plot(*zip(*infeasible[i]), "x", color="red", ms=9, mew=2, label="infeasible optimum")
     for ax, ylabel in zip(axes, ("payload ratio lambda = m_u / m_0", "lift-off mass m_0 [kg]")):
         ax.set_xlabel(f"{key} [{unit}]" if unit else key)
         ax.set_ylabel(ylabel)
