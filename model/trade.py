@@ -41,7 +41,7 @@ from .optim.registry import get_algorithm
 from .propellants import Propellant, resolve_propellant
 from .study import check_propellant, default_iterations, run_optimization
 
-__all__ = ["TRADE_FORMAT", "TradePoint", "TradeSettings", "parse_values", "plot_trade", "run_trade",
+__all__ = ["TRADE_FORMAT", "TradePoint", "TradeSettings", "parse_values", "plot_trade", "run_trade", "trade_figure",
            "trade_points", "write_trade_csv"]
 
 TRADE_FORMAT = "lunar-ascent-trade-1"
@@ -466,7 +466,18 @@ def write_trade_csv(path: str | os.PathLike, data: dict) -> Path:
 
 def plot_trade(path: str | os.PathLike, data: dict) -> Path:
     """trade.png: lambda and m_0 against the varied key, one line per propellant;
-    infeasible optima marked with a red cross."""
+    infeasible optima marked with a red cross (:func:`trade_figure`)."""
+    import matplotlib.pyplot as plt
+
+    fig = trade_figure(data)
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def trade_figure(data: dict):
+    """The matplotlib figure of trade.png (Agg backend) for the trade.json ``data``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -498,7 +509,4 @@ def plot_trade(path: str | os.PathLike, data: dict) -> Path:
     fig.suptitle(f"Trade study: optimum against {key} ({s['algorithm']}, population {s['particles']}, "
                  f"{s['iterations']} iterations, seed {s['seed']})", fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return fig

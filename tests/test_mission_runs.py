@@ -205,3 +205,27 @@ def test_a_stopped_trade_resumes_from_its_checkpoints_bitwise(tmp_path):
     assert again["status"] == "finished" and not (tmp_path / "a" / "points" / f"{points[0].name}.ckpt.npz").exists()
     strip = lambda p: {k: v for k, v in p.items() if k not in ("wall_s", "reused")}  # noqa: E731
     assert [strip(p) for p in again["points"]] == [strip(p) for p in ref["points"]]
+
+
+def test_trade_plot_marks_infeasible_points_of_any_propellant():
+    """trade.png: one line per propellant, and one 'infeasible optimum' entry with every
+    infeasible point, also when only the second propellant has one."""
+    import matplotlib.pyplot as plt
+
+    from model.trade import trade_figure
+
+    pts = [{"propellant": prop, "value": v, "lambda": lam, "m_0": 500.0 / lam, "feasible": ok}
+           for prop, v, lam, ok in [("lox-wax", 50.0, 0.47, True), ("lox-wax", 100.0, 0.46, True),
+                                    ("h2o2-hdpe", 50.0, 0.44, True), ("h2o2-hdpe", 100.0, 0.43, False)]]
+    data = {"settings": {"key": "orbit-km", "propellants": ["lox-wax", "h2o2-hdpe"], "algorithm": "cmaes",
+                         "particles": 10, "iterations": 2, "seed": 0}, "points": pts}
+    fig = trade_figure(data)
+    try:
+        for ax, name in zip(fig.axes, ("lambda", "m_0")):
+            handles, labels = ax.get_legend_handles_labels()
+            assert labels == ["lox-wax", "h2o2-hdpe", "infeasible optimum"]
+            x, y = handles[-1].get_data()
+            assert list(x) == [100.0] and list(y) == [pts[3][name]]
+        assert fig.axes[0].get_xlabel() == "orbit-km [km]"
+    finally:
+        plt.close(fig)
