@@ -125,6 +125,9 @@ def _schema():
             "ullage_T_K": ("float", True, pos),
             "insulated_tank": ("bool", True, None),
             "catalytic_bed": ("bool", True, None),
+            "bed_pack_density_kg_m3": ("float", False, (lambda v: v >= 0.0,
+                                                        "a catalyst-pack bulk density >= 0 kg/m^3 (0 or absent: "
+                                                        "Eq. 19 as printed, the bed's shell only)")),
             "source": ("source", True, None),
         },
         "reference": {
@@ -305,6 +308,10 @@ def parse(data: Mapping, path: str | None = None) -> dict:
         raise PropellantFileError("regression.a_max", r["a_max"],
                                   f"a value above regression.a_min = {r['a_min']!r} (the design-space bounds of a)",
                                   path)
+    fd = out["feed"]
+    if fd.get("bed_pack_density_kg_m3", 0.0) > 0.0 and not fd["catalytic_bed"]:
+        raise PropellantFileError("feed.bed_pack_density_kg_m3", fd["bed_pack_density_kg_m3"],
+                                  "0 unless feed.catalytic_bed = true (a catalyst pack fills the catalytic bed)", path)
     st = out["stoichiometry"]
     if st["of_st"] == "computed":
         missing = [f"cea.{role}[{i}].formula" for role in ROLES for i, e in enumerate(out["cea"][role])

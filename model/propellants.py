@@ -72,6 +72,9 @@ class Propellant:
     insulated_tank: bool  #: LOX tank insulation (Eq. 14)
     catalytic_bed: bool  #: H2O2 catalyst bed (Eqs. 18-19)
     paper_isp_peak_s: float  #: Sec. 2.3 / Fig. 3a peak vacuum Isp at 5 bar, eps 30 [s] (NaN: none)
+    #: bulk density of the catalyst pack filling V_bed [kg/m^3]; 0 = Eq. 19 as printed (shell
+    #: only). docs/propellants.md, "Catalytic bed": 1,112 reproduces Table 6's 7.02 kg (fitted).
+    bed_pack_density_kg_m3: float = 0.0
     cea: dict = field(default_factory=dict, compare=False)  #: CEA reactants {"fuel": [...], "oxidizer": [...]}
     cstar_mode: str = "equilibrium"  #: c* in the table (propellant_file.CSTAR_MODES)
     gamma_mode: str = "frozen_chamber"  #: gamma in the table (propellant_file.GAMMA_MODES)
@@ -119,6 +122,7 @@ def from_spec(spec: dict, source_path: str = "", shipped: bool = False) -> Prope
         T_tank=f["ullage_T_K"],
         insulated_tank=f["insulated_tank"],
         catalytic_bed=f["catalytic_bed"],
+        bed_pack_density_kg_m3=f.get("bed_pack_density_kg_m3", 0.0),
         paper_isp_peak_s=ref.get("isp_peak_s", NO_PAPER_VALUE),
         cea={"fuel": spec["cea"]["fuel"], "oxidizer": spec["cea"]["oxidizer"]},
         cstar_mode=spec["cea"]["cstar"],

@@ -87,6 +87,7 @@ class StructureParams(NamedTuple):
     tan_convergent: float  #: tan of the convergent half-angle
     tan_divergent: float  #: tan of the conical divergent half-angle
     bell_length_fraction: float
+    bed_pack_rho: float  #: catalyst-pack bulk density in V_bed [kg/m^3] (0: Eq. 19 shell only)
 
 
 def structure_params(prop: Propellant, s: StructureSettings = StructureSettings()) -> StructureParams:
@@ -96,7 +97,7 @@ def structure_params(prop: Propellant, s: StructureSettings = StructureSettings(
         s.safety_factor, s.injector_thickness, s.sliver_fraction, s.oxidizer_contingency, s.contingency_fraction,
         s.ullage_fraction, s.dome_depth_ratio, s.insulation_kg_m2, s.shroud_coeff, s.shroud_exp, s.bed_capacity,
         s.bed_length_per_flow, s.ancillary_fraction, math.tan(s.convergent_half_angle),
-        math.tan(s.conical_divergent_half_angle), s.bell_length_fraction)
+        math.tan(s.conical_divergent_half_angle), s.bell_length_fraction, float(prop.bed_pack_density_kg_m3))
 
 
 #: Table 6 columns, in the row order of the kernel's structure block
@@ -201,6 +202,9 @@ def mass_budget(out, i, sp, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_ma
         D_bed = math.sqrt(4.0 * V_bed / (math.pi * L_bed))
         delta_bed = sp.safety_factor * p_tk_max * D_bed / (2.0 * sp.bed_sigma)
         m_bed = sp.bed_rho * L_bed * 0.25 * math.pi * ((D_bed + delta_bed) ** 2 - D_bed * D_bed)
+        # optional catalyst pack filling the bed's volume (the paper's Eq. 19 has the shell only)
+        if sp.bed_pack_rho > 0.0:
+            m_bed += sp.bed_pack_rho * V_bed
     else:
         V_bed = L_bed = D_bed = delta_bed = m_bed = 0.0
     m_feed = m_gas

@@ -404,3 +404,53 @@ def test_lox_htpb_shipped_optimum_flies_to_orbit():
     assert rep["feasible"], rep["reason"]
     assert rep["lambda"] == pytest.approx(0.4751, abs=5e-4)
     assert rep["a_x_max_g"] < 5.0
+
+
+# -- the catalytic bed's catalyst pack (Eq. 19 option) -------------------------------
+
+PAPER_H2O2_FILE = pf.shipped_dir() / "h2o2-hdpe-paper.toml"
+
+
+def _motor_with(prop, design):
+    """The motor kernel on one design with a given Propellant object (same CEA table)."""
+    from model import kernel
+    from model.ballistics import BallisticsSettings
+    from model.motor import motor_result, sanitize
+    from model.structures import StructureSettings
+
+    x, bad, xs = sanitize(design.to_array()[None, :], prop.name)
+    out = kernel.run(xs, bad, prop, load_table(prop.name), BallisticsSettings(), StructureSettings(), 500.0)
+    return motor_result(prop, x, out, 500.0)
+
+
+def test_bed_pack_density_reproduces_table6_bed_and_absent_key_is_eq19_as_printed():
+    """docs/propellants.md 'Catalytic bed': a 1,112 kg/m^3 catalyst pack in V_bed gives
+    Table 6's 7.02 kg bed and m_s 85.43 kg on the Table 4 vector (paper reading)."""
+    import dataclasses
+
+    from model.presets import get_preset
+
+    base = get_propellant("h2o2-hdpe-paper")
+    assert base.bed_pack_density_kg_m3 == 0.0
+    d = get_preset("paper-h2o2-hdpe-paper")
+    shell = _motor_with(base, d)
+    same = _motor_with(dataclasses.replace(base, bed_pack_density_kg_m3=0.0), d)
+    assert shell.structure.m_bed.tobytes() == same.structure.m_bed.tobytes()
+    packed = _motor_with(dataclasses.replace(base, bed_pack_density_kg_m3=1112.0), d)
+    V_bed = shell.structure.dims["V_bed"][0]
+    assert packed.structure.m_bed[0] == pytest.approx(shell.structure.m_bed[0] + 1112.0 * V_bed, rel=1e-12)
+    assert packed.structure.m_bed[0] == pytest.approx(7.02, rel=0.005)
+    assert packed.structure.m_s[0] == pytest.approx(85.43, rel=0.001)
+    assert shell.structure.m_bed[0] < 0.2  # Eq. 19 as printed: the shell alone
+
+
+def test_bed_pack_density_key_is_checked():
+    text = PAPER_H2O2_FILE.read_text()
+    data = pf.loads(text.replace("catalytic_bed = true", "catalytic_bed = true\nbed_pack_density_kg_m3 = 1112.0"))
+    assert data["feed"]["bed_pack_density_kg_m3"] == 1112.0
+    assert pf.loads(pf.dumps(data)) == data  # round trip keeps the key
+    with pytest.raises(pf.PropellantFileError, match=r"feed\.bed_pack_density_kg_m3.*-5.*>= 0"):
+        pf.loads(text.replace("catalytic_bed = true", "catalytic_bed = true\nbed_pack_density_kg_m3 = -5.0"))
+    lox = (pf.shipped_dir() / "lox-wax.toml").read_text()
+    with pytest.raises(pf.PropellantFileError, match=r"feed\.bed_pack_density_kg_m3.*catalytic_bed = true"):
+        pf.loads(lox.replace("catalytic_bed = false", "catalytic_bed = false\nbed_pack_density_kg_m3 = 900.0"))
