@@ -424,35 +424,85 @@ def load_glb(data: bytes) -> trimesh.Scene:
 # --------------------------------------------------------------------------- labels
 
 
-def dimension_lines(geom: RocketGeometry) -> list[tuple[str, np.ndarray, np.ndarray]]:
+def dimension_lines(geom: RocketGeometry, view_azimuth_deg: float | None = None
+                    ) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """Dimension lines ``(name, start_xyz, end_xyz)`` [m] matching :func:`dimension_labels`:
     ``L_tot`` beside the stack from z = 0 to z = L_tot, ``D_tot`` across the top of the
-    tank's cylinder (z = L_tot - h_dome), ``D_e`` across the nozzle exit."""
-    x_side = 0.5 * max(c.d_outer for c in geom.components if component_group(c.name) != "payload") + 0.15 * geom.D_tot
+    tank's cylinder (z = L_tot - h_dome), ``D_e`` across the nozzle exit.
+
+    ``view_azimuth_deg``: the azimuth the scene is seen from (the camera's direction from
+    the rocket axis, degrees from +x). The diameters are then drawn across the line of
+    sight and just in front of the body, so they show at full length instead of edge-on,
+    and ``L_tot`` stands on the side of the stack facing that view. None: along x, in the
+    x-z plane (the layout of the exported files)."""
+    outer = 0.5 * max(c.d_outer for c in geom.components if component_group(c.name) != "payload")
     z_ct = geom.L_tot - geom.h_dome  # top of the tank cylinder: last full-diameter station
+    if view_azimuth_deg is None:
+        across, toward = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+        side = np.array([1.0, 0.0, 0.0]) * (outer + 0.15 * geom.D_tot)
+    else:
+        az = math.radians(view_azimuth_deg)
+        toward = np.array([math.cos(az), math.sin(az), 0.0])  # from the axis to the viewer
+        across = np.array([-math.sin(az), math.cos(az), 0.0])  # perpendicular to the line of sight
+        toward = toward * (outer * 1.05)
+        side = -across * (outer + 0.15 * geom.D_tot)
     return [
-        ("L_tot", np.array([x_side, 0.0, 0.0]), np.array([x_side, 0.0, geom.L_tot])),
-        ("D_tot", np.array([-0.5 * geom.D_tot, 0.0, z_ct]), np.array([0.5 * geom.D_tot, 0.0, z_ct])),
-        ("D_e", np.array([-0.5 * geom.D_e, 0.0, 0.0]), np.array([0.5 * geom.D_e, 0.0, 0.0])),
+        ("L_tot", side.copy(), side + np.array([0.0, 0.0, geom.L_tot])),
+        ("D_tot", toward - 0.5 * geom.D_tot * across + [0.0, 0.0, z_ct],
+         toward + 0.5 * geom.D_tot * across + [0.0, 0.0, z_ct]),
+        ("D_e", toward - 0.5 * geom.D_e * across, toward + 0.5 * geom.D_e * across),
     ]
 
 
-def dimension_labels(geom: RocketGeometry, precision: int = 3) -> list[tuple[str, tuple[float, float, float]]]:
+def dimension_labels(geom: RocketGeometry, precision: int = 3, view_azimuth_deg: float | None = None
+                     ) -> list[tuple[str, tuple[float, float, float]]]:
     """Label texts and anchor points [m]: ``"L_tot = 3.604 m"`` at mid-height beside the
     stack, ``"D_tot = 0.526 m"`` above the tank cylinder's top, ``"D_e = 0.517 m"`` below the exit."""
     out = []
     pad = 0.06 * geom.D_tot
-    for name, p0, p1 in dimension_lines(geom):
+    for name, p0, p1 in dimension_lines(geom, view_azimuth_deg):
         value = float(np.linalg.norm(p1 - p0))
         mid = 0.5 * (p0 + p1)
         if name == "L_tot":
-            pos = mid + np.array([pad, 0.0, 0.0])
+            outward = mid * np.array([1.0, 1.0, 0.0])
+            n = float(np.linalg.norm(outward))
+            pos = mid + (outward / n * pad if n > 0 else np.array([pad, 0.0, 0.0]))
         elif name == "D_tot":
             pos = mid + np.array([0.0, 0.0, pad])
         else:
             pos = mid - np.array([0.0, 0.0, pad])
         out.append((f"{name} = {value:.{precision}f} m", tuple(float(v) for v in pos)))
     return out
+
+
+#: height of the scale figure beside the rocket [m]
+HUMAN_HEIGHT_M = 1.8
+
+
+def human_figure(height: float = HUMAN_HEIGHT_M, sections: int = 16) -> trimesh.Trimesh:
+    """A plain standing figure ``height`` tall (feet at z = 0, facing -y), for scale:
+    legs, torso, arms and head from capsules and a sphere, proportions of an adult
+    (head 1/8 of the height). One mesh; not watertight where the parts overlap."""
+    h = float(height)
+    if not (h > 0 and math.isfinite(h)):
+        raise ValueError(f"height = {height!r} must be a positive number [m]")
+    parts = []
+
+    def capsule(r, length, x, z0):
+        c = trimesh.creation.capsule(height=max(length - 2 * r, 1e-6), radius=r, count=[sections, sections])
+        c.apply_translation([x, 0.0, z0 + length / 2])
+        return c
+
+    leg_r, leg_l = 0.055 * h, 0.47 * h
+    parts += [capsule(leg_r, leg_l, s * 0.06 * h, 0.0) for s in (-1, 1)]
+    torso_r, torso_l = 0.1 * h, 0.36 * h
+    parts.append(capsule(torso_r, torso_l, 0.0, 0.45 * h))
+    arm_r, arm_l = 0.035 * h, 0.36 * h
+    parts += [capsule(arm_r, arm_l, s * 0.14 * h, 0.44 * h) for s in (-1, 1)]
+    head = trimesh.creation.icosphere(subdivisions=2, radius=0.0625 * h)
+    head.apply_translation([0.0, 0.0, h - 0.0625 * h])
+    parts.append(head)
+    return trimesh.util.concatenate(parts)
 
 
 def mesh_summary(meshes: dict[str, trimesh.Trimesh]) -> Iterable[tuple[str, int, float]]:

@@ -18,7 +18,7 @@ from typing import Mapping
 from model.presets import PAPER_RESULTS
 
 __all__ = ["ROWS", "Row", "TABLE5", "TABLE6", "TABLE7", "TABLES", "Table", "comparison_markdown",
-           "markdown_table", "paper_values", "text_table"]
+           "html_table", "markdown_table", "paper_values", "text_table"]
 
 
 @dataclass(frozen=True)
@@ -152,6 +152,27 @@ def markdown_table(table: Table, report: Mapping, paper: Mapping | None = None) 
             line += f" {r.format(pv) if pv is not None else '-'} |"
         out.append(line)
     return "\n".join(out)
+
+
+def html_table(table: Table, report: Mapping, paper: Mapping | None = None) -> str:
+    """An HTML table (the design report): quantity, value and, with ``paper``, the
+    paper's value and the relative difference."""
+    import html
+
+    head = "<tr><th>quantity</th><th>symbol</th><th>value</th>" + ("<th>paper</th><th>diff</th>" if paper else "") + "</tr>"
+    body = []
+    for r in _rows(table, report):
+        v = r.value(report)
+        unit = "" if r.display_unit == "-" else f" {r.display_unit}"
+        cell = f"{r.format(v)}{unit}" if math.isfinite(v) else "n/a"
+        line = f"<tr><td>{html.escape(r.description)}</td><td>{html.escape(r.symbol)}</td><td class='num'>{cell}</td>"
+        if paper:
+            pv = paper.get(r.paper)
+            line += (f"<td class='num'>{r.format(pv) if pv is not None else '-'}</td>"
+                     f"<td class='num'>{_diff(v, pv) or '-'}</td>")
+        body.append(line + "</tr>")
+    return (f"<table><caption>Table {table.number}: {html.escape(table.title)}</caption>{head}"
+            + "".join(body) + "</table>")
 
 
 def comparison_markdown(table: Table, reports: Mapping[str, Mapping]) -> str:

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 
 from explorer.app import ExplorerApp
-from explorer.app import charts, readouts, scene, state, view
-from explorer.mesh import load_glb
+from explorer.app import charts, compare, persist, quantities, readouts, report, scene, state, sweep, view
+from explorer.mesh import HUMAN_HEIGHT_M, human_figure, load_glb
 from model.design import DESIGN_SPACE, Design
-from model.evaluate import Reason, evaluate_design, reason_text
-from model.mission import DEFAULT_MISSION
-from model.presets import get_preset
-from model.propellants import PROPELLANTS
+from model.evaluate import Reason, evaluate, evaluate_design, reason_text
+from model.kepler import conic
+from model.mission import DEFAULT_MISSION, Mission
+from model.presets import get_preset, preset_names
+from model.propellants import PROPELLANTS, list_propellants
 
 
 @pytest.fixture(scope="module")
@@ -55,53 +56,92 @@ def test_slider_change_updates_readouts_and_constraints(session):
     s.value = float(s.value) + 0.05
     assert session.wait_idle(30)
     assert session.design.mdot_ox0 == pytest.approx(s.value)
+    assert session.controls.boxes["mdot_ox0"].value == f"{session.design.mdot_ox0:.6g}"  # the box follows
     ev = evaluate_design(session.design)
     rep = ev.report(0)
     assert shown_lambda(session) == pytest.approx(rep["lambda"], abs=5e-5)
-    rows = {r[0]: r for r in readouts.constraint_rows(session.view)}
+    rows = {r[0]: r for r in readouts.constraint_rows(session.view, session.mission)}
     assert rows["dh"][1] == pytest.approx(rep["dh"]) and rows["dv"][1] == pytest.approx(rep["dv"])
     assert rows["max a_x"][1] == pytest.approx(rep["a_x_max_g"])
     flew = ev.reason[0] not in range(1, 19)
     for key, rk, tol in (("dh", "dh", DEFAULT_MISSION.tol_h), ("dv", "dv", DEFAULT_MISSION.tol_v),
                          ("dθ", "dtheta_deg", DEFAULT_MISSION.tol_theta_deg)):
-        assert rows[key][4] == ((rep[rk] <= tol) if flew else False)
-    assert rows["max a_x"][4] == (rep["a_x_max_g"] <= DEFAULT_MISSION.a_x_limit_g)
-    assert session.w_constraints.content.count("**PASS**") == sum(r[4] is True for r in rows.values())
-    assert f"{rep['dv']:.4g} m/s" in session.w_constraints.content
-    # Table 6 readout shows the model's masses
-    assert f"{rep['m_ox']:.4g} kg" in session.w_t6.content
+        assert rows[key][5] == ((rep[rk] <= tol) if flew else False)
+        if rows[key][5] is False:
+            assert rows[key][6]  # every FAIL says why
+    assert rows["max a_x"][5] == (rep["a_x_max_g"] <= DEFAULT_MISSION.a_x_limit_g)
+    assert session.w_constraints.content.count("**PASS**") == sum(r[5] is True for r in rows.values())
+    assert f"{rep['dv']:.3g}\u00a0m/s" in session.w_constraints.content
+    # Table 6 readout shows the model's masses, beside the paper's
+    assert f"{rep['m_ox']:.4g} kg" in session.w_t6.content and "paper" in session.w_t6.content
+
+
+def test_readouts_take_limits_from_the_mission(session):
+    rep = session.view.report
+    assert rep["dh"] < DEFAULT_MISSION.tol_h  # the shipped optimum passes dh
+    strict = Mission(tol_h=0.5 * rep["dh"], a_x_limit_g=0.5 * rep["a_x_max_g"])
+    session.set_mission(strict)
+    assert session.wait_idle(30) and session.view.mission == strict
+    rows = {r[0]: r for r in readouts.constraint_rows(session.view, session.mission)}
+    assert rows["dh"][5] is False and "×" in rows["dh"][6] and rows["dh"][4] == f"≤ {readouts.fmt_length(strict.tol_h)}"
+    assert rows["max a_x"][5] is False and f"≤ {strict.a_x_limit_g:g} g" == rows["max a_x"][4]
+    assert "NOT FEASIBLE" in session.w_headline.content and "does not reach orbit" in session.w_headline.content
+    assert session.view.reason == int(evaluate_design(session.design, mission=strict).reason[0])
+    session.set_mission(DEFAULT_MISSION)
+    assert session.wait_idle(30) and "la-ok" in session.w_headline.content
 
 
 def test_out_of_range_and_nonfinite_values_are_clipped_or_refused(session):
     hi = DESIGN_SPACE.bounds("lox-wax")[1][DESIGN_SPACE.index("L_g")]
-    session.w_sliders["L_g"].value = 99.0  # as if typed into the slider's number box
+    session.w_sliders["L_g"].value = 99.0  # a value past the slider's end reaching the server
     assert session.wait_idle(30)
     assert session.design.L_g == hi and session.w_sliders["L_g"].value == hi
-    assert "outside" in session.w_exact_msg.content and "L_g" in session.w_exact_msg.content
+    note = session.controls.w_note.content
+    assert "outside" in note and "L_g" in note and "clipped" in note
     before = session.design
     session.w_sliders["t_co"].value = float("nan")
-    assert session.wait_idle(30) and session.design == before and "not finite" in session.w_exact_msg.content
+    assert session.wait_idle(30) and session.design == before and "not a finite number" in session.controls.w_note.content
     assert session.errors == []
 
 
-def test_exact_entry(session):
-    session.w_exact_var.value = "t_co"
-    session.w_exact_text.value = "abc"
-    session.apply_exact()
-    assert "t_co" in session.w_exact_msg.content and "not a number" in session.w_exact_msg.content
-    session.w_exact_text.value = "5000"
-    session.apply_exact()
-    assert "outside its bounds [0, 4000]" in session.w_exact_msg.content
-    session.w_exact_text.value = "2912.345678"
-    session.apply_exact()
+@pytest.mark.parametrize("name, text, want", [
+    ("eps_0", "1e3", None),  # 1000 is above eps_0's upper bound (100): refused, not read as 13
+    ("eps_0", "5e1", 50.0), ("D_p0", "2e-1", 0.2), ("D_p0", "0.25", 0.25), ("L_g", " 1.2 ", 1.2),
+    ("t_co", "2912.345678", 2912.345678), ("D_p0", "-0.2", None), ("D_p0", "abc", None), ("D_p0", "", None),
+    ("D_p0", "0,2", None), ("t_co", "nan", None), ("theta_orb_deg", "\u22122.5", -2.5),
+])
+def test_number_boxes_parse_what_people_type(session, name, text, want):
+    c = session.controls
+    before = session.design
+    ok = c.apply_box(name, text)
     assert session.wait_idle(30)
-    assert session.design.t_co == 2912.345678  # exact, not rounded to the slider step
+    if want is None:
+        assert not ok and session.design == before
+        msg = c.msgs[name]
+        assert msg.visible and name in msg.content and "allowed" in msg.content
+    else:
+        assert ok and getattr(session.design, name) == want  # exact, not rounded to the slider step
+        assert session.design == before.replace(**{name: want}) and not c.msgs[name].visible
+    # the box shows the value the design holds, whatever was typed
+    assert c.boxes[name].value == f"{getattr(session.design, name):.6g}"
+
+
+def test_typing_says_what_enter_would_do(session):
+    c = session.controls
+    c.boxes["t_co"].value = "3.1e3"  # a keystroke: nothing is applied yet
+    assert "press Enter to set t_co = 3100" in c.msgs["t_co"].content and session.design.t_co != 3100.0
+    c.boxes["t_co"].value = "3.1e"
+    assert "not a number" in c.msgs["t_co"].content
 
 
 def test_parse_value_errors_name_the_variable():
-    with pytest.raises(ValueError, match=r"a = 0\.2 .* for propellant h2o2-hdpe"):
+    with pytest.raises(ValueError, match=r"a = 0\.2 .* above the upper bound; allowed: 0\.016 to 0\.09 .* for propellant h2o2-hdpe"):
         state.parse_value("a", "0.2", "h2o2-hdpe")
     assert state.parse_value("a", " 0.05 ", "h2o2-hdpe") == 0.05
+    assert state.parse_number("1e3") == 1000.0 and state.parse_number(" .5 ") == 0.5
+    for bad in ("", "  ", "1e", "1,5", "inf", "-nan", "0x10", "1 2"):
+        with pytest.raises(ValueError):
+            state.parse_number(bad)
 
 
 def test_propellant_switch_rescales_a_and_bounds(session):
@@ -115,26 +155,63 @@ def test_propellant_switch_rescales_a_and_bounds(session):
     sa = session.w_sliders["a"]
     assert (sa.min, sa.max) == (lo1, hi1) and sa.value == pytest.approx(session.design.a)
     assert "/rocket/feed/catalytic_bed" in session.scene_view.handles  # H2O2 stack has a catalyst pack
+    assert "ours-h2o2-hdpe" in session.controls.w_note.content  # the pair's optimum is named
     session.undo()
     assert session.wait_idle(30) and session.design.propellant == "lox-wax"
     assert "/rocket/feed/catalytic_bed" not in session.scene_view.handles
     assert session.w_sliders["a"].min == lo0
 
 
-def test_undo_merges_a_drag_and_reset(session):
-    start = session.design
+@pytest.mark.parametrize("prop", list_propellants())
+def test_every_registered_pair_is_offered_with_its_optimum(session, prop):
+    assert prop in session.w_prop.options and prop in session.w_pairs
+    session.switch_propellant_to(prop)  # "Load its optimum"
+    assert session.wait_idle(60)
+    d, name = state.default_design(prop)
+    assert session.design == state.clip_to_bounds(d) and session.design_label == name
+    assert name == (f"ours-{prop}" if f"ours-{prop}" in preset_names() else f"paper-{prop}")
+    assert session.w_preset.value == name  # the dropdown names what is loaded
+    if name.startswith("ours-"):
+        assert session.view.reason == Reason.FEASIBLE
+
+
+def test_compare_view_shows_the_chosen_pairs(session):
+    for p, cb in session.w_pairs.items():
+        cb.value = p in ("lox-wax", "lox-htpb")
+    session.w_view.value = scene.COMPARE
+    assert session.wait_idle(60)
+    shown = {k.split("/")[2] for k in session.scene_view.handles if k.startswith("/compare/")}
+    assert shown == {"lox-wax", "lox-htpb"}
+    session.w_pairs["h2o2-hdpe-paper"].value = True
+    assert session.wait_idle(60)
+    shown = {k.split("/")[2] for k in session.scene_view.handles if k.startswith("/compare/")}
+    assert shown == {"lox-wax", "lox-htpb", "h2o2-hdpe-paper"}
+    session.w_view.value = scene.ROCKET
+
+
+def test_undo_merges_a_drag_redo_and_reset(session):
+    start, label0 = session.design, session.design_label
     s = session.w_sliders["theta_PO_deg"]
     for v in (20.0, 21.0, 22.0):  # one drag
         s.value = v
     session.w_sliders["t_PO"].value = 7.0
-    assert session.wait_idle(30)
+    assert session.wait_idle(30) and session.design_label == f"edited from {label0}"
     session.undo()
     assert session.design == start.replace(theta_PO_deg=22.0)
     session.undo()
-    assert session.design == start
-    session.w_sliders["h_LO"].value = 200.0
+    assert session.design == start and session.design_label == label0  # the label names the design restored
+    session.redo()
+    assert session.design == start.replace(theta_PO_deg=22.0)
+    session.redo()
+    assert session.design == start.replace(theta_PO_deg=22.0, t_PO=7.0)
+    session.redo()  # nothing left: says so
+    assert "nothing to redo" in session.controls.w_note.content
+    session.undo()
+    session.w_sliders["h_LO"].value = 200.0  # a new edit ends the redo branch
+    session.redo()
+    assert session.design.h_LO == 200.0 and session.design.t_PO != 7.0
     session.reset()
-    assert session.wait_idle(30) and session.design == session.start_design
+    assert session.wait_idle(30) and session.design == session.start_design and session.design_label == label0
 
 
 def test_infeasible_motor_shows_reason_not_traceback(session):
@@ -143,9 +220,27 @@ def test_infeasible_motor_shows_reason_not_traceback(session):
     ev = evaluate_design(get_preset("paper-h2o2-hdpe"))
     assert int(ev.reason[0]) == Reason.EXIT_WIDER_THAN_CASE
     assert reason_text(ev.reason[0]) in session.w_headline.content
+    assert "does not reach orbit" in session.w_headline.content
     assert "no trajectory" in session.w_time_readout.content
-    assert all(r[4] is None for r in readouts.constraint_rows(session.view))  # nothing flew: n/a, not FAIL
+    rows = readouts.constraint_rows(session.view)
+    assert all(r[5] is None and r[3] == "n/a" for r in rows)  # nothing flew: n/a (no unit), not FAIL
+    assert "n/a m" not in session.w_constraints.content
     assert session.errors == []
+
+
+def test_crashing_design_reads_as_infeasible_with_reasons(session):
+    session.set_design(get_preset("paper-lox-wax"), label="paper-lox-wax")
+    assert session.wait_idle(30)
+    rep = session.view.report
+    assert rep["lambda"] > 0.47 and not rep["feasible"]
+    head = session.w_headline.content
+    assert "la-bad" in head and "does not reach orbit" in head and "NOT FEASIBLE" in head
+    assert "the coast arc passes below the lunar surface" in head and "below the surface" in head
+    rows = {r[0]: r for r in readouts.constraint_rows(session.view)}
+    assert rows["dh"][3] == readouts.fmt_length(rep["dh"]) and rows["dh"][3].endswith(" km")  # not 1.05e+05 m
+    for n in ("dh", "dv", "dθ"):
+        assert rows[n][5] is False and "the orbit is not reached" in rows[n][6]
+    assert "the penalty" in session.w_constraints.content or rep["cost"] < DEFAULT_MISSION.infeasible_cost
 
 
 def test_rapid_changes_latest_wins(session):
@@ -185,8 +280,13 @@ def test_scene_tree_views_and_time_marker(session):
     t_mid = float(h["t"][len(h["t"]) // 2])
     session.w_time.value = t_mid
     st = view.flight_state_at(h, t_mid)
-    np.testing.assert_allclose(session.scene_view.h_marker.position, st["r"] / scene.MOON_UNIT_M, rtol=1e-6)
-    assert f"h = {st['altitude'] / 1e3:.2f} km" in session.w_time_readout.content
+    k = session.scene_view.exaggeration
+    assert k == scene.DEFAULT_EXAGGERATION > 1
+    r = np.linalg.norm(st["r"])
+    want = st["r"] / r * (DEFAULT_MISSION.R_moon + k * (r - DEFAULT_MISSION.R_moon)) / scene.MOON_UNIT_M
+    np.testing.assert_allclose(session.scene_view.h_marker.position, want, rtol=1e-6)
+    assert f"h = {readouts.fmt_length(st['altitude'])}" in session.w_time_readout.content
+    assert f"×{k:g}" in session.w_legend.content  # the legend states the exaggeration
     assert session.w_time.max == pytest.approx(float(h["t"][-1]))
     session.w_view.value = scene.VIEWS[0]
 
@@ -200,6 +300,57 @@ def test_flight_state_interpolates_history():
     assert st["altitude"] == pytest.approx(0.5 * (h["altitude"][i] + h["altitude"][i + 1]))
     np.testing.assert_allclose(st["r"], 0.5 * (h["r"][i] + h["r"][i + 1]))
     assert view.flight_state_at(h, 1e9)["t"] == h["t"][-1] and view.flight_state_at(None, 0.0) is None
+
+
+def test_report_and_csv_downloads(session):
+    name, data = session.export_bytes("html")
+    page = data.decode()
+    rep = session.view.report
+    assert name.endswith(".html") and page.startswith("<!doctype html>")
+    assert "<script" not in page and "src=" not in page  # self-contained: nothing fetched
+    for t in ("Table 5", "Table 6", "Table 7", "Mission", "Design variables", "Constraints"):
+        assert t in page
+    assert f"{rep['lambda']:.4f}" in page and page.count("<svg") >= 4
+    assert "paper" in page and f"{rep['m_0']:.4g} kg" in page
+    name, data = session.export_bytes("csv")
+    rows = list(__import__("csv").reader(data.decode().splitlines()))
+    head = rows[0]
+    assert head[0] == "t [s]" and "altitude [m]" in head and head[-1] == "phase"
+    body = np.array([[float(v) for v in r[:-1]] for r in rows[1:]])
+    np.testing.assert_array_equal(body[:, head.index("altitude [m]")], session.view.q["altitude"])
+    assert {r[-1] for r in rows[1:]} == {"vertical rise", "pitch-over", "BLT guidance", "coast", "insertion burn"}
+
+
+def test_design_link_and_tab_state_round_trip(session):
+    d = session.design
+    frag = persist.design_fragment(d)
+    assert frag.startswith("propellant=lox-wax&") and persist.design_from_fragment("#" + frag) == d
+    assert persist.design_from_fragment("") is None
+    with pytest.raises(ValueError, match="t_co"):
+        persist.design_from_fragment(frag.replace("t_co=", "tco="))
+    assert session.link().endswith("/#" + frag)
+    session.w_sliders["h_LO"].value = 111.0
+    session.undo()
+    saved = json.dumps(session.state.to_dict())
+    st, note = persist.restore(saved, "#" + persist.design_fragment(session.design))
+    assert st.design == session.design and st.label == session.design_label and "restored" in note
+    assert st.redo() and st.design.h_LO == 111.0 and st.undo() and st.design == session.design
+    other = d.replace(t_co=3000.0)
+    st, note = persist.restore(saved, "#" + persist.design_fragment(other))  # a link pasted into the tab
+    assert st.design == other and st.label == "from link" and "link" in note
+    assert st.undo() and st.design == session.design
+    st, note = persist.restore("{broken", "")
+    assert st is None and "could not be read" in note
+    st, _ = persist.restore(None, "#" + frag)
+    assert st.design == d
+
+
+def test_open_a_design_file(session):
+    d = get_preset("ours-h2o2-hdpe")
+    session.open_design_file(json.dumps(d.to_dict()).encode(), "mine.json")
+    assert session.wait_idle(30) and session.design == state.clip_to_bounds(d) and session.design_label == "mine.json"
+    session.open_design_file(b"{not json", "bad.json")
+    assert "cannot open bad.json" in session.w_files_msg.content and session.design_label == "mine.json"
 
 
 def test_exports_round_trip(session):
@@ -218,16 +369,103 @@ def test_exports_round_trip(session):
 def test_plots_hold_model_histories(session):
     ev = session.view.evaluation
     b = charts.burn_series(ev)
-    t, F, mdot, mdot_ox = session.w_plots["thrust"].data
+    t, F, mdot_ox, mdot_fu = session.w_plots["thrust"].data
     np.testing.assert_allclose(F, b["thrust"] / 1e3)
-    np.testing.assert_allclose(mdot, b["mdot_ox"] + b["mdot_fu"])
+    np.testing.assert_allclose(mdot_ox + mdot_fu, b["mdot_ox"] + b["mdot_fu"])
     t1 = session.design.t_1
     assert t[0] == 0.0 and t[-1] == pytest.approx(session.design.t_b) and np.all(np.diff(t) >= 0)
     assert np.any(np.isclose(t, t1))
     tp, pc, dt = session.w_plots["pressure"].data
     np.testing.assert_allclose(pc, b["p_c"] / 1e5)
+    h = view.flown_history(ev.flight.history)
+    # the Flight tab opens on burn 1: the time axis is not squeezed by the coast
     ta, alt = session.w_plots["altitude"].data
-    np.testing.assert_allclose(alt, view.flown_history(ev.flight.history)["altitude"] / 1e3)
+    burn1 = h["phase"] <= 2
+    assert ta[-1] == pytest.approx(h["t"][np.nonzero(h["phase"] == 3)[0][0]]) and ta[-1] < 0.1 * h["t"][-1]
+    np.testing.assert_allclose(alt[:burn1.sum()], h["altitude"][burn1] / 1e3)
+    session.plots.w_window.value = quantities.WHOLE
+    assert session.wait_idle(30)
+    ta, alt = session.w_plots["altitude"].data
+    np.testing.assert_allclose(alt, h["altitude"] / 1e3)
+    session.plots.w_window.value = quantities.BURN1
+
+
+def test_profile_plot_and_lowest_point(session):
+    vd = session.view
+    x, *phases = session.w_plots["profile"].data
+    q = vd.q
+    np.testing.assert_allclose(x, q["downrange"] / 1e3)
+    alt = np.nanmax(np.vstack(phases), axis=0)  # the phases tile the flight
+    np.testing.assert_allclose(alt, q["altitude"] / 1e3)
+    lo = vd.lowest
+    # the coast's lowest point is the conic's periapsis: at or below every coast sample, and
+    # equal to the periapsis of the state at burn-1 cutoff when the passage is inside the coast
+    coast = q["phase"] == 3
+    assert lo["altitude"] <= q["altitude"][coast].min() + 1e-9
+    i0 = int(np.nonzero(coast)[0][0])
+    rp = conic(vd.history["r"][i0], vd.history["v"][i0], DEFAULT_MISSION.mu)["r_periapsis"][0]
+    assert lo["altitude"] == pytest.approx(rp - DEFAULT_MISSION.R_moon, abs=1e-6)
+    assert 0 < lo["altitude"] < lo["cutoff_altitude"]
+    assert f"{lo['altitude']:.3g} m" in session.plots.w_lowest.content and "lowest after burn 1" in session.w_headline.content
+    xz, *pz = session.w_plots["profile_zoom"].data
+    assert xz[-1] * 1e3 >= lo["downrange"] and np.nanmax(np.vstack(pz)) < 10e3  # metres, the low part only
+
+
+def test_derived_quantities_are_consistent():
+    vd = view.compute_view(get_preset("ours-lox-wax"), meshes=False)
+    q, h, m = vd.q, vd.history, DEFAULT_MISSION
+    np.testing.assert_allclose(q["v_radial"] ** 2 + q["v_horizontal"] ** 2, q["speed"] ** 2, rtol=1e-9)
+    np.testing.assert_allclose(q["gravity"], m.mu / np.linalg.norm(h["r"], axis=1) ** 2)
+    burn = q["phase"] <= 2
+    np.testing.assert_allclose(q["twr"][burn], (h["thrust"] / (h["mass"] * q["gravity"]))[burn])
+    assert q["downrange"][0] == 0.0 and np.all(np.diff(q["downrange"]) >= 0)
+    # motor histories on the flight's time base: at burn-1 sample times they equal the motor's
+    b = vd.burns
+    n1 = int(np.searchsorted(b["t"], float(b["t1"]), side="right"))
+    for k in ("mdot_ox", "p_c", "of", "isp"):
+        np.testing.assert_allclose(q[k][burn], np.interp(q["t"][burn], b["t"][:n1], b[k][:n1]))
+        assert np.all(q[k][q["phase"] == 3] == 0.0)  # coasting: no flow
+    # the osculating orbit ends on the target: periapsis and apoapsis near 100 km
+    assert q["periapsis_alt"][-1] == pytest.approx(vd.report["periapsis_alt"], rel=1e-6)
+    assert {qq.key for qq in quantities.QUANTITIES} <= set(q)
+
+
+def test_compare_pinned_design_with_the_edited_one(session):
+    a = session.design
+    session.pin_reference()
+    session.w_sliders["t_co"].value = a.t_co - 40.0
+    assert session.wait_idle(60)
+    b = session.design
+    rows = {r[0]: r for r in compare.difference_rows(session._cached_view(a), session.view)}
+    ra, rb = evaluate_design(a).report(0), evaluate_design(b).report(0)
+    assert rows["dh"][1] == f"{ra['dh']:.4g} m" and rows["dh"][2] == f"{rb['dh']:.4g} m"
+    assert rows["t_co (design)"][3] == f"{b.t_co - a.t_co:+.4g} s"
+    assert "A** = ours-lox-wax" in session.plots.w_cmp_table.content
+    x, ya, yb = session.plots.cmp_charts["cmp_burn1"].data  # overlaid on one axis
+    assert np.all(np.diff(x) > 0) and np.isfinite(ya).sum() > 10 and np.isfinite(yb).sum() > 10
+    session.swap_reference()
+    assert session.wait_idle(60) and session.design == a and session.reference == b
+    session.clear_reference()
+    assert session.wait_idle(30) and "Pin a design" in session.plots.w_cmp_table.content
+
+
+def test_sweep_one_variable_in_one_batch(session):
+    res = session.run_sweep("t_co", points=300)
+    assert res is not None and len(res.values) == 300 and res.values[0] == 0.0 and res.values[-1] == 4000.0
+    for i in (0, 150, 299):  # each point is the design with that value, through the same evaluator
+        ev = evaluate_design(session.design.replace(t_co=float(res.values[i])))
+        assert res.lam[i] == pytest.approx(float(ev.lam[0]), rel=1e-12) and res.feasible[i] == bool(ev.feasible[0])
+    iv = sweep.feasible_intervals(res)
+    assert iv and any(a <= session.design.t_co + 14 and session.design.t_co - 14 <= b for a, b in iv)
+    assert "Feasible for" in session.plots.w_sw_msg.content and session.plots.h_sweep.visible
+    data = session.plots.h_sweep.data
+    assert len(data) == 5 and np.all((data[1] > data[2][np.isfinite(data[2])].min()) == res.feasible)
+    assert session.run_sweep("t_co", points="1e9") is None and "Sweep not run" in session.plots.w_sw_msg.content
+    assert session.run_sweep("nope") is None and "nope" in session.plots.w_sw_msg.content
+    before = session.design
+    session.run_sweep("t_co", points=61)
+    session.apply_sweep_best()
+    assert session.wait_idle(30) and session.design != before and session.view.reason == Reason.FEASIBLE
 
 
 def test_two_sessions_are_independent(app):
@@ -245,12 +483,23 @@ def test_optimiser_api_from_background_thread(app):
     app.add_optimise_hook(lambda s: seen.append(s))
     s = app.create_session()
     assert s in seen  # hook ran while the session was built
+    mine = s.design
     d = get_preset("paper-lox-wax").replace(t_co=2500.0)
-    th = threading.Thread(target=lambda: (s.set_best_design(d, info="cost 1.0"), s.show_design(d)))
+    th = threading.Thread(target=lambda: s.set_best_design(d, info="cost 1.0"))
+    th.start()
+    th.join()
+    assert s.wait_idle(30) and s.design == mine  # offered, never applied by itself
+    assert "optimiser best" in s.w_preset.options and s.w_best_actions.visible
+    s.pin_best()
+    assert s.wait_idle(30) and s.reference == d and s.design == mine
+    s.apply_best()  # the user's action
+    assert s.wait_idle(30) and s.design == d and s.design_label == "optimiser best"
+    s.undo()
+    assert s.design == mine
+    th = threading.Thread(target=lambda: s.show_design(d, label="session x"))  # an explicit choice, any thread
     th.start()
     th.join()
     assert s.wait_idle(30) and s.design == d and s.view.design == d
-    assert "optimiser best" in s.w_preset.options and s.w_load_best.visible
     app.optimise_hooks.clear()
     s.close()
 
@@ -307,6 +556,28 @@ def test_flown_history_stops_at_the_surface():
     alt = h["altitude"]
     assert np.all(alt[1:-1] >= 0.0) and alt[-1] < 0.0 and len(alt) < len(ev.flight.history["altitude"])
     assert all(len(h[k]) == len(alt) for k in ("t", "r", "phase", "speed"))
+
+
+def test_scene_helpers():
+    m = DEFAULT_MISSION
+    p = np.array([[m.R_moon + 1000.0, 0.0, 0.0]])
+    np.testing.assert_allclose(scene.exaggerate(p, m, 10.0), [[(m.R_moon + 10_000.0) / scene.MOON_UNIT_M, 0, 0]])
+    np.testing.assert_allclose(scene.orbit_normal(Mission(inclination_target_deg=90.0)), [0.0, -1.0, 0.0], atol=1e-12)
+    fig = human_figure()
+    assert fig.bounds[0][2] == pytest.approx(0.0, abs=1e-9) and fig.bounds[1][2] == pytest.approx(HUMAN_HEIGHT_M)
+
+
+def test_state_round_trip_and_errors():
+    st = state.DesignState(get_preset("ours-lox-wax"), "ours-lox-wax")
+    st.set_variable("t_co", 3000.0)
+    st.set_design(get_preset("ours-h2o2-hdpe"), "ours-h2o2-hdpe")
+    st.undo()
+    back = state.DesignState.from_dict(json.loads(json.dumps(st.to_dict())))
+    assert back.design == st.design and back.label == st.label and back.start == st.start
+    assert [d for d, *_ in back.undo_stack] == [d for d, *_ in st.undo_stack]
+    assert back.redo() and back.design == state.clip_to_bounds(get_preset("ours-h2o2-hdpe"))
+    with pytest.raises(ValueError, match="format"):
+        state.DesignState.from_dict({"format": "other"})
 
 
 # ------------------------------------------------------------------ the Mission panel (issue 12)

@@ -1,51 +1,74 @@
 """One browser tab of the explorer: its widgets, wired to the parts that do the work.
 
-* :mod:`explorer.app.state` - the design, its undo history, bounds and parsing;
+* :mod:`explorer.app.state` - the design, its undo / redo history, bounds and parsing;
+* :mod:`explorer.app.controls` - the Design tab (sliders with number boxes);
+* :mod:`explorer.app.plots_panel` - the wide Plots panel (profile, flight, motor, X-Y,
+  compare, sweep);
 * :mod:`explorer.app.worker` - the latest-wins redraw thread;
 * :mod:`explorer.app.view` - evaluating a design for the screen (off the GUI thread);
 * :mod:`explorer.app.scene` - the 3-D scene; :mod:`explorer.app.readouts` - the text
-  panels; :mod:`explorer.app.charts` - the table of charts.
+  panels; :mod:`explorer.app.persist` - reload and links; :mod:`explorer.app.report` -
+  the HTML report and CSV.
 
 Responsiveness: GUI callbacks only record the wanted design and submit it to the worker;
 the worker evaluates the *latest* wanted design, builds the meshes and chart arrays, then
 pushes them to the browser in one ``atomic`` block.
 
-Extension points for the optimiser panel (issue 6): the app's ``add_optimise_hook``
-(called with each session while its "Optimise" folder is the active GUI container),
-:meth:`ExplorerSession.show_design` and :meth:`ExplorerSession.set_best_design` (both
-callable from any thread).
+**The mission** of the tab is one attribute, :attr:`ExplorerSession.mission`: every
+evaluation, readout, chart, the sweep, the comparison and the target orbit ring read it.
+:meth:`ExplorerSession.set_mission` changes it and redraws everything (a Mission panel
+only has to call that).
+
+Extension points for the optimiser panel: the app's ``add_optimise_hook`` (called with
+each session while its "Optimise" folder is the active GUI container),
+:meth:`ExplorerSession.set_best_design` (offers a design as "optimiser best" with
+*Apply* and *Compare*; the current design is never replaced by it) and
+:meth:`ExplorerSession.show_design` (for a user's explicit choice), all callable from
+any thread.
 """
 from __future__ import annotations
 
+import html
 import logging
-import math
 import threading
 import time
+from collections import OrderedDict
 from typing import Callable
 
 from model.design import DESIGN_SPACE, Design
 from model.evaluate import Reason
 from model.jsonio import dumps
+from model.mission import Mission
 from model.presets import get_preset, preset_names
-from model.propellants import PROPELLANTS
+from model.propellants import PROPELLANTS, list_propellants
 
-from . import readouts
-from .charts import add_charts
+from . import persist, readouts
+from .controls import CUSTOM, SLIDER_STEPS, DesignControls
+from .layout import STYLE_SHEET
 from .mission_panel import MissionPanel
-from .scene import COMPARE, VIEWS, SceneView
-from .state import DesignState, clip_to_bounds, default_design, parse_value, switch_propellant
+from .plots_panel import PlotsPanel
+from .report import history_csv, report_html
+from .scene import CAMERA_PRESETS, COMPARE, DEFAULT_EXAGGERATION, EXAGGERATIONS, MOON, ROCKET, VIEWS, SceneView
+from .state import DesignState, clip_to_bounds, default_design, parse_number, switch_propellant
+from .sweep import DEFAULT_POINTS, sweep
 from .view import ViewData, compute_view, flight_state_at
 from .worker import LatestWorker
 
 log = logging.getLogger("lunar_ascent.explorer")
 
-__all__ = ["ExplorerSession", "SLIDER_STEPS"]
+__all__ = ["BEST", "ExplorerSession", "SLIDER_STEPS"]
 
-#: slider resolution: (upper - lower) / SLIDER_STEPS
-SLIDER_STEPS = 1000
 #: the Play button moves the time slider through the flight in this many steps
 PLAY_STEPS = 200
 PLAY_FRAME_S = 0.05
+#: the preset entry of the optimiser's best design
+BEST = "optimiser best"
+#: compare-view designs kept evaluated per tab
+VIEW_CACHE = 16
+
+
+def _exaggeration_label(k: float) -> str:
+    return "true scale (×1)" if k == 1.0 else f"×{k:g}"
 
 
 class ExplorerSession:
@@ -55,7 +78,8 @@ class ExplorerSession:
     ----------
     app : :class:`explorer.app.server.ExplorerApp`
     gui, scene : viser GUI / scene API (``client.gui``/``client.scene`` per tab).
-    client : viser ClientHandle or None (None: downloads go to every client, camera untouched).
+    client : viser ClientHandle or None (None: downloads go to every client, camera
+        untouched, nothing kept in a browser).
     design : starting design.
     """
 
@@ -63,18 +87,28 @@ class ExplorerSession:
         self.app = app
         self.gui = gui
         self.client = client
-        self.mission = app.mission
+        self.mission: Mission = app.mission
         d0, label0 = (design, design_label) if design is not None else default_design(app.propellant)
         self.state = DesignState(d0, label0)
         self.best_design: Design | None = None
+        self.best_info = ""
         self.view: ViewData | None = None
+        self.reference: Design | None = None  #: design A of the comparison
+        self.reference_label = ""
+        self.sweep_result = None
         self.errors: list[str] = []  #: internal errors caught in the worker (should stay empty)
+        self.tab_id: str | None = None  #: this tab's id in the browser (persistence)
+        self.restore_note = ""
         self._syncing = False  # True while code (not the user) sets widget values
         self._closed = False
+        self._frame_next = True  # re-frame the camera after the next redraw (a loaded design)
         self._play_stop = threading.Event()
         self._play_thread: threading.Thread | None = None
+        self._cache: OrderedDict = OrderedDict()
+        self._cache_lock = threading.Lock()
         self._build_gui()
         self.scene_view = SceneView(scene, self.mission, client)
+        self._sync_widgets()
         self.worker = LatestWorker(self._render, self._on_render_error, debounce_s=app.debounce_s)
         self.request()
 
@@ -99,87 +133,96 @@ class ExplorerSession:
     # ------------------------------------------------------------------ GUI
     def _build_gui(self):
         gui = self.gui
-        self.w_status = gui.add_markdown("*evaluating ...*")
-        self.w_headline = gui.add_markdown("")
-        with gui.add_folder("Constraints", expand_by_default=True):
-            self.w_constraints = gui.add_markdown("")
+        gui.add_html(STYLE_SHEET)
+        self.w_headline = gui.add_html("<div class='la-headline'><div class='la-status'>evaluating ...</div></div>")
         self.w_view = gui.add_dropdown("View", VIEWS, initial_value=VIEWS[0])
         self.w_view.on_update(lambda _: self._on_view())
+        self.w_camera = gui.add_button_group("Camera", ("Whole ascent", "Burn 1", "Oblique"), visible=False,
+                                             hint="side views look at the orbit plane from its normal")
+        self.w_camera.on_click(lambda e: self.set_camera_preset(
+            CAMERA_PRESETS[("Whole ascent", "Burn 1", "Oblique").index(e.target.value)]))
         tabs = gui.add_tab_group()
         with tabs.add_tab("Design"):
-            self._build_design_tab()
-        with tabs.add_tab("Budgets"):
+            self.controls = DesignControls(gui, self, self.design, tuple(list_propellants()), self._preset_options())
+        with tabs.add_tab("Results"):
+            with gui.add_folder("Constraints"):
+                self.w_constraints = gui.add_markdown("")
             with gui.add_folder("Delta-v budget (Table 5)"):
                 self.w_t5 = gui.add_markdown("")
             with gui.add_folder("Mass budget (Table 6)"):
                 self.w_t6 = gui.add_markdown("")
             with gui.add_folder("Operating conditions (Table 7)"):
                 self.w_t7 = gui.add_markdown("")
-        with tabs.add_tab("Plots"):
-            self.w_plots = add_charts(gui)
         with tabs.add_tab("Scene"):
+            self._build_scene_tab()
+        with tabs.add_tab("Mission"):
+            self.mission_panel = MissionPanel(gui, self)  # payload, orbit, site, limits (issue 12)
+        with tabs.add_tab("Optimise"):
+            self.optimise_folder = gui.add_folder("Optimise")
+            with self.optimise_folder:
+                self.w_best = gui.add_markdown("*No optimiser attached.*")
+                self.w_best_actions = gui.add_button_group("Optimiser best", ("Apply", "Compare"), visible=False,
+                                                           hint="Apply: make it your design (undoable); Compare: "
+                                                                "pin it as design A in Plots > Compare")
+                self.w_best_actions.on_click(lambda e: self.apply_best() if e.target.value == "Apply"
+                                             else self.pin_best())
+        with tabs.add_tab("Files"):
+            self._build_files_tab()
+        self.plots = PlotsPanel(gui, self)
+        gui.main_panel.dock_right()
+        for hook in list(self.app.optimise_hooks):
+            self.run_optimise_hook(hook)
+
+    def _build_scene_tab(self):
+        gui = self.gui
+        with gui.add_folder("Rocket"):
             self.w_cutaway = gui.add_checkbox("Cut-away case and tank", initial_value=True)
             self.w_cutaway.on_update(lambda _: self.request())
             self.w_transparent = gui.add_checkbox("Transparent case and tank", initial_value=False)
             self.w_transparent.on_update(lambda _: self.request())
             self.w_labels = gui.add_checkbox("Dimension labels", initial_value=True)
             self.w_labels.on_update(lambda _: self.request())
+            self.w_human = gui.add_checkbox("Ground grid and 1.8 m person", initial_value=True)
+            self.w_human.on_update(lambda _: self.request())
+        with gui.add_folder("Moon & ascent"):
+            self.w_exag = gui.add_dropdown("Altitude scale", tuple(_exaggeration_label(k) for k in EXAGGERATIONS),
+                                           initial_value=_exaggeration_label(DEFAULT_EXAGGERATION),
+                                           hint="altitudes drawn this many times higher; the Moon and downrange to scale")
+            self.w_exag.on_update(lambda _: self._on_exaggeration())
             self.w_time = gui.add_slider("Flight time [s]", min=0.0, max=1.0, step=1.0, initial_value=0.0)
             self.w_time.on_update(lambda _: self._on_time())
             self.w_play = gui.add_button("Play")
             self.w_play.on_click(lambda _: self.toggle_play())
             self.w_time_readout = gui.add_markdown("")
-            self.w_legend = gui.add_markdown(readouts.phase_legend_markdown())
-        with tabs.add_tab("Mission"):
-            self.mission_panel = MissionPanel(gui, self)  # payload, orbit, site, limits (issue 12)
-        with tabs.add_tab("Optimise"):
-            # Filled by the optimiser panel (issue 6) through ExplorerApp.add_optimise_hook.
-            self.optimise_folder = gui.add_folder("Optimise")
-            with self.optimise_folder:
-                self.w_best = gui.add_markdown("*No optimiser attached. Run `lunar-ascent optimize` panel hooks here.*")
-                self.w_load_best = gui.add_button("Show best design", visible=False)
-                self.w_load_best.on_click(lambda _: self.best_design is not None and self.show_design(self.best_design))
-        for hook in list(self.app.optimise_hooks):
-            self.run_optimise_hook(hook)
+            self.w_legend = gui.add_markdown(readouts.phase_legend_markdown(DEFAULT_EXAGGERATION))
+        with gui.add_folder("Compare propellants: pairs shown"):
+            self.w_pairs = {}
+            for p in list_propellants():
+                cb = gui.add_checkbox(p, initial_value=not p.endswith("-paper"), hint=PROPELLANTS[p].label)
+                cb.on_update(lambda _: self.request())
+                self.w_pairs[p] = cb
 
-    def _build_design_tab(self):
+    def _build_files_tab(self):
         gui = self.gui
-        self.w_prop = gui.add_dropdown("Propellant", tuple(PROPELLANTS), initial_value=self.design.propellant)
-        self.w_prop.on_update(lambda _: self._on_propellant())
-        self.w_preset = gui.add_dropdown("Preset", self._preset_options(), initial_value=self._preset_options()[0])
-        b = gui.add_button("Load preset")
-        b.on_click(lambda _: self._on_load_preset())
-        self.w_sliders = {}
-        lo, hi = DESIGN_SPACE.bounds(self.design.propellant)
-        for group, title in (("motor", "Motor (x_HRM)"), ("trajectory", "Trajectory (x_flight)")):
-            with gui.add_folder(title):
-                for i, var in enumerate(DESIGN_SPACE.variables):
-                    if var.group != group:
-                        continue
-                    val = float(getattr(self.design, var.name))
-                    s = gui.add_slider(f"{var.symbol} [{var.unit}]" if var.unit != "-" else var.symbol,
-                                       min=float(lo[i]), max=float(hi[i]), step=self._step(lo[i], hi[i]),
-                                       initial_value=val, hint=f"{var.description} ({var.name})")
-                    s.on_update(self._slider_cb(var.name))
-                    self.w_sliders[var.name] = s
-        with gui.add_folder("Exact value", expand_by_default=False):
-            self.w_exact_var = gui.add_dropdown("Variable", DESIGN_SPACE.names, initial_value=DESIGN_SPACE.names[0])
-            self.w_exact_text = gui.add_text("Value", initial_value="")
-            self.w_exact_var.on_update(lambda _: self._sync_exact_text())
-            be = gui.add_button("Set value")
-            be.on_click(lambda _: self.apply_exact())
-            self.w_exact_msg = gui.add_markdown("")
-            self._sync_exact_text()
-        with gui.add_folder("Edit"):
-            bu = gui.add_button("Undo")
-            bu.on_click(lambda _: self.undo())
-            br = gui.add_button("Reset")
-            br.on_click(lambda _: self.reset())
-        with gui.add_folder("Export", expand_by_default=False):
-            for label, kind in (("Download design (JSON)", "json"), ("Download rocket (GLB)", "glb"),
-                                ("Download rocket (STL)", "stl")):
+        with gui.add_folder("Report"):
+            b = gui.add_button("Download report (HTML)", hint="one self-contained file: budgets, Tables 5-7 beside "
+                                                             "the paper, plots, mission")
+            b.on_click(lambda _: self.download("html"))
+            b = gui.add_button("Download time histories (CSV)")
+            b.on_click(lambda _: self.download("csv"))
+        with gui.add_folder("Design"):
+            self.w_link = gui.add_text("Link", "", hint="opens this design in any explorer (the address bar holds it too)")
+            b = gui.add_button("Copy link")
+            b.on_click(lambda _: self.copy_link())
+            b = gui.add_button("Download design (JSON)")
+            b.on_click(lambda _: self.download("json"))
+            self.w_upload = gui.add_upload_button("Open a design file (JSON)", mime_type="application/json")
+            self.w_upload.on_upload(lambda e: self.open_design_file(e.target.value.content, e.target.value.name))
+        with gui.add_folder("Rocket model", expand_by_default=False):
+            for label, kind in (("Download rocket (GLB)", "glb"), ("Download rocket (STL)", "stl")):
                 bx = gui.add_button(label)
                 bx.on_click(lambda _, k=kind: self.download(k))
+        self.w_files_msg = gui.add_markdown("")
 
     def run_optimise_hook(self, hook: Callable[["ExplorerSession"], None]) -> None:
         """Call ``hook(self)`` with this session's "Optimise" folder as the GUI container."""
@@ -190,129 +233,213 @@ class ExplorerSession:
                 log.exception("optimise hook failed")
                 self.errors.append(f"optimise hook: {e}")
 
-    @staticmethod
-    def _step(lo: float, hi: float) -> float:
-        raw = (hi - lo) / SLIDER_STEPS
-        return float(10.0 ** math.floor(math.log10(raw)))  # a round step: 0.001, 0.01, ...
+    # back-compatible handles
+    @property
+    def w_sliders(self) -> dict:
+        return self.controls.sliders
+
+    @property
+    def w_prop(self):
+        return self.controls.w_prop
+
+    @property
+    def w_preset(self):
+        return self.controls.w_preset
+
+    @property
+    def w_plots(self) -> dict:
+        return self.plots.charts
 
     def _preset_options(self) -> tuple[str, ...]:
         names = list(preset_names()) + list(self.app.session_designs())
         if self.best_design is not None:
-            names.append("optimiser best")
+            names.append(BEST)
         return tuple(names)
-
-    def _slider_cb(self, name: str):
-        def cb(event):
-            if self._syncing:
-                return
-            self.set_variable(name, float(event.target.value), from_widget=True)
-        return cb
 
     def _sync_widgets(self):
         """Push the design to the widgets without firing their callbacks' effects."""
         with self.state.lock:
             self._syncing = True
             try:
-                d = self.design
-                lo, hi = DESIGN_SPACE.bounds(d.propellant)
-                if self.w_prop.value != d.propellant:
-                    self.w_prop.value = d.propellant
-                for i, n in enumerate(DESIGN_SPACE.names):
-                    s = self.w_sliders[n]
-                    if s.min != lo[i] or s.max != hi[i]:
-                        s.min, s.max, s.step = float(lo[i]), float(hi[i]), self._step(lo[i], hi[i])
-                    v = float(getattr(d, n))
-                    if s.value != v:
-                        s.value = v
-                self._sync_exact_text()
+                self.controls.sync(self.design)
+                self._sync_preset()
             finally:
                 self._syncing = False
 
-    def _sync_exact_text(self):
-        n = self.w_exact_var.value
-        self.w_exact_text.value = repr(float(getattr(self.design, n)))
+    def _sync_preset(self):
+        """The Preset dropdown names the loaded preset while the design is that preset."""
+        w = self.controls.w_preset
+        label, value = self.design_label, CUSTOM
+        if label in w.options[1:]:
+            try:
+                named = self._named_design(label)
+            except (ValueError, KeyError):
+                named = None
+            if named is not None and clip_to_bounds(named) == self.design:
+                value = label
+        if w.value != value:
+            w.value = value
 
     def _message(self, text: str):
-        self.w_exact_msg.content = f"**note:** {text}"
+        self.controls.note(html.escape(text))
 
     # ------------------------------------------------------------------ design changes
     def set_variable(self, name: str, value: float, from_widget: bool = False) -> None:
         """Change one variable (clipped into its bounds; a non-finite value is refused)."""
         i = DESIGN_SPACE.index(name)
         lo, hi = DESIGN_SPACE.bounds(self.design.propellant, self.mission)
-        if not math.isfinite(value):
-            self._message(f"{name} = {value} is not finite; allowed: [{lo[i]:g}, {hi[i]:g}]")
+        try:
+            value = float(value)
+            if value != value or value in (float("inf"), float("-inf")):
+                raise ValueError
+        except (TypeError, ValueError):
+            self._message(f"{name} = {value} is not a finite number; allowed: {lo[i]:g} to {hi[i]:g}")
             self._sync_widgets()
             return
         v = float(min(max(value, lo[i]), hi[i]))
         if not self.state.set_variable(name, v):
             return
-        if v != value or not from_widget:
-            if v != value:
-                self._message(f"{name} = {value:g} is outside [{lo[i]:g}, {hi[i]:g}]; clipped to {v:g}")
-            self._sync_widgets()
+        if v != value:
+            self._message(f"{name} = {value:g} is outside {lo[i]:g} to {hi[i]:g}; clipped to {v:g}")
+        self._sync_widgets()
         self.request()
 
     def set_design(self, design: Design, label: str = "", undoable: bool = True) -> None:
         """Replace the whole design (any thread). Out-of-bounds values are clipped."""
         self.state.set_design(design, label, undoable)
+        self._frame_next = True
         self._sync_widgets()
         self.request()
 
     def show_design(self, design: Design, label: str = "optimiser") -> None:
-        """Thread-safe: show ``design`` in this tab (for the optimiser panel)."""
+        """Thread-safe: make ``design`` this tab's design (an explicit user choice, e.g.
+        *Load best design* of a saved session). Undoable."""
         self.set_design(design, label=label)
 
-    def set_best_design(self, design: Design, label: str = "optimiser best", info: str = "") -> None:
-        """Thread-safe: record the optimiser's best design (offered as a preset and a button)."""
+    def set_best_design(self, design: Design, label: str = BEST, info: str = "") -> None:
+        """Thread-safe: offer the optimiser's best design (preset "optimiser best", *Apply*
+        and *Compare* in the Optimise tab). The current design is left alone."""
         with self.state.lock:
             self.best_design = clip_to_bounds(design)
+            self.best_info = info
         self.w_best.content = f"**{label}** ({design.propellant}) {info}".strip()
-        self.w_load_best.visible = True
-        self.w_preset.options = self._preset_options()
+        self.w_best_actions.visible = True
+        self.controls.w_preset.options = (CUSTOM,) + self._preset_options()
+
+    def apply_best(self) -> None:
+        """*Apply*: the optimiser's best becomes the design (one undo step)."""
+        if self.best_design is None:
+            self._message("the optimiser has no best design yet")
+            return
+        self.set_design(self.best_design, label=BEST)
 
     def undo(self) -> None:
         if not self.state.undo():
             self._message("nothing to undo")
             return
+        self._message("")
+        self._frame_next = True
+        self._sync_widgets()
+        self.request()
+
+    def redo(self) -> None:
+        if not self.state.redo():
+            self._message("nothing to redo")
+            return
+        self._message("")
+        self._frame_next = True
         self._sync_widgets()
         self.request()
 
     def reset(self) -> None:
-        self.set_design(self.start_design, label="reset")
+        self.set_design(self.start_design, label=self.state.start_label or "opening design")
 
-    def _on_propellant(self):
+    def _named_design(self, name: str) -> Design:
+        if name == BEST:
+            if self.best_design is None:
+                raise ValueError("the optimiser has no best design yet")
+            return self.best_design
+        if name.startswith("session "):
+            return self.app.session_designs()[name]
+        return get_preset(name)
+
+    def _on_preset(self):
         if self._syncing:
             return
-        p = self.w_prop.value
-        if p == self.design.propellant:
+        name = self.controls.w_preset.value
+        if name == CUSTOM:
             return
-        self.set_design(switch_propellant(self.design, p), label=f"switched to {p}")
-
-    def _on_load_preset(self):
-        name = self.w_preset.value
         try:
-            if name == "optimiser best" and self.best_design is not None:
-                d = self.best_design
-            elif name.startswith("session "):
-                d = self.app.session_designs()[name]
-            else:
-                d = get_preset(name)
+            d = self._named_design(name)
         except (ValueError, KeyError) as e:
             self._message(str(e))
             return
+        self._message(f"loaded {name} (Undo brings the previous design back)")
         self.set_design(d, label=name)
 
-    def apply_exact(self) -> None:
-        """The "Set value" button: parse the exact-entry text and apply it (errors shown, not raised)."""
-        name = self.w_exact_var.value
-        try:
-            v = parse_value(name, self.w_exact_text.value, self.design.propellant)
-        except ValueError as e:
-            self.w_exact_msg.content = f"**error:** {e}"
+    # propellant switch: offer the pair's shipped optimum
+    def _on_propellant(self):
+        if self._syncing:
             return
-        self.w_exact_msg.content = f"set {name} = {v:g}"
-        self.set_variable(name, v)
+        p = self.controls.w_prop.value
+        if p == self.design.propellant:
+            return
+        self._offer_switch(p)
+
+    def _offer_switch(self, p: str) -> None:
+        opt, opt_name = default_design(p)
+        lam_txt = ""
+        try:
+            vd = self._cached_view(opt)
+            lam_txt = f" (λ = {vd.report['lambda']:.4f}, {'feasible' if vd.reason == Reason.FEASIBLE else 'not feasible'})"
+        except Exception:  # pragma: no cover - the offer still works without the figure
+            pass
+        what = "its shipped optimum" if opt_name.startswith("ours-") else "the paper's Table 4 vector"
+        if self.client is None:  # no page to ask: keep the values (the API's behaviour), say what is offered
+            self.switch_propellant_to(p, keep=True)
+            return
+        gui = self.gui
+        with gui.add_modal(f"Switch to {PROPELLANTS[p].label}") as modal:
+            gui.add_markdown(f"Your design's variables were chosen for {PROPELLANTS[self.design.propellant].label}. "
+                             f"Load **{opt_name}**, {what}{lam_txt}, or keep your variables "
+                             f"(`a` is rescaled into the new pair's range)?")
+            b1 = gui.add_button(f"Load {opt_name}", color="green")
+            b2 = gui.add_button("Keep my variables")
+            b3 = gui.add_button("Cancel", color="gray")
+
+        def choose(keep: bool | None):
+            modal.close()
+            if keep is None:
+                self._sync_widgets()  # the dropdown shows the design's propellant again
+            else:
+                self.switch_propellant_to(p, keep=keep)
+        b1.on_click(lambda _: choose(False))
+        b2.on_click(lambda _: choose(True))
+        b3.on_click(lambda _: choose(None))
+
+    def switch_propellant_to(self, p: str, keep: bool = False) -> None:
+        """Switch to propellant ``p``: its default design (``ours-<p>`` when shipped, else
+        ``paper-<p>``), or with ``keep`` the current variables (``a`` rescaled)."""
+        if keep:
+            self.set_design(switch_propellant(self.design, p), label=f"{self.design_label or 'custom'} on {p}")
+            opt, opt_name = default_design(p)
+            self.controls.note(html.escape(f"kept your variables on {p}; its optimum is the preset {opt_name}"))
+        else:
+            d, name = default_design(p)
+            self.set_design(d, label=name)
+            self.controls.note(html.escape(f"loaded {name}, the default design of {p}"))
+
+    # ------------------------------------------------------------------ mission
+    def set_mission(self, mission: Mission) -> None:
+        """Fly every design of this tab on ``mission``: readouts, charts, the comparison,
+        the sweep and the target ring follow (the next redraw)."""
+        self.mission = mission
+        with self._cache_lock:
+            self._cache.clear()
+        self.scene_view.set_mission(mission)
+        if self.sweep_result is not None:
+            self.plots.sweep_message("The mission changed: run the sweep again.")
+        self.request()
 
     # ------------------------------------------------------------------ redraw
     def request(self) -> None:
@@ -327,57 +454,159 @@ class ExplorerSession:
         log.exception("explorer redraw failed", exc_info=e)
         self.errors.append(repr(e))
         try:
-            self.w_status.content = f"**internal error**  while drawing this design: {e}"
+            self.w_headline.content = (f"<div class='la-headline'><b>internal error</b> while drawing this design: "
+                                       f"{html.escape(str(e))}</div>")
         except Exception:  # pragma: no cover - session already torn down
             pass
 
+    def _cached_view(self, design: Design) -> ViewData:
+        """A :class:`ViewData` of ``design`` on this tab's mission (kept for the compare views)."""
+        key = (design, self.mission, bool(self.w_cutaway.value))
+        with self._cache_lock:
+            vd = self._cache.get(key)
+            if vd is not None:
+                self._cache.move_to_end(key)
+                return vd
+        vd = compute_view(design, self.mission, sections=self.app.sections, cutaway=key[2])
+        with self._cache_lock:
+            self._cache[key] = vd
+            while len(self._cache) > VIEW_CACHE:
+                self._cache.popitem(last=False)
+        return vd
+
+    def _status_html(self, vd: ViewData) -> str:
+        label = self.design_label or "custom"
+        note = ""
+        if label.startswith("paper-") and vd.reason != Reason.FEASIBLE:
+            note = (" — the paper's Table 4 vector is rounded and does not reach the orbit in our model; "
+                    "load an <i>ours-*</i> preset or move the sliders")
+        return (f"<b>{html.escape(PROPELLANTS[vd.design.propellant].label)}</b> · design: "
+                f"<i>{html.escape(label)}</i>{note}")
+
     def _render(self, design: Design):
-        vd = compute_view(design, self.mission, sections=self.app.sections, cutaway=self.w_cutaway.value)
+        mission = self.mission
+        vd = compute_view(design, mission, sections=self.app.sections, cutaway=self.w_cutaway.value,
+                          window=self.plots.window)
         if self._closed:
             return
-        compare = self._compare_views(vd) if self.w_view.value == COMPARE else None
+        view = self.w_view.value
+        compare = self._compare_views(vd) if view == COMPARE else None
+        ref = self._cached_view(self.reference) if self.reference is not None else None
         first = self.view is None
         sv = self.scene_view
         with self.app.server.atomic():
             self.view = vd
-            label = self.design_label or ""
-            if label.startswith("paper-") and vd.reason != Reason.FEASIBLE:
-                note = (" — the paper's Table 4 vector is rounded and does not reach the orbit in our model; "
-                        "move the sliders or load an `ours-*` preset")
-            else:
-                note = ""
-            self.w_status.content = f"**{PROPELLANTS[design.propellant].label}** · design: *{label or 'custom'}*{note}"
-            self.w_headline.content = readouts.headline_markdown(vd)
-            self.w_constraints.content = readouts.constraints_markdown(vd, self.mission)
+            self.w_headline.content = readouts.headline_html(vd, self._status_html(vd), mission)
+            self.w_constraints.content = readouts.constraints_markdown(vd, mission)
             t = readouts.tables_markdown(vd)
             self.w_t5.content, self.w_t6.content, self.w_t7.content = t["table5"], t["table6"], t["table7"]
-            for k, data in vd.charts.items():
-                self.w_plots[k].data = data
-            sv.draw_rocket(vd, self.w_cutaway.value, self.w_transparent.value, self.w_labels.value)
+            self.plots.update(vd)
+            self.plots.update_compare(ref, vd, self.reference_label, self.design_label or "current")
+            if self.sweep_result is not None and self.sweep_result.design != design:
+                self.plots.show_sweep(self.sweep_result, stale=True)
+            sv.draw_rocket(vd, self.w_cutaway.value, self.w_transparent.value, self.w_labels.value,
+                           self.w_human.value)
             sv.draw_moon(vd)
             if compare is not None:
-                sv.draw_compare(compare, {p: PROPELLANTS[p].label for p in PROPELLANTS}, self.w_transparent.value)
+                sv.draw_compare(compare, {p: p for p in PROPELLANTS}, self.w_transparent.value)
             self._update_time_slider(vd)
-            if first:
-                sv.set_camera(self.w_view.value, vd)
+            if first or (self._frame_next and view != MOON):
+                sv.set_camera(view, vd)
+            else:
+                sv.reframe_if_needed(vd)
+            self._frame_next = False
+            self.w_link.value = self.link()
         self.app.server.flush()
+        if self.client is not None and self.tab_id is not None:
+            try:
+                persist.save(self.client, self.tab_id, self.state)
+            except Exception:  # the tab may be gone
+                log.debug("saving the tab's state failed", exc_info=True)
 
     def _compare_views(self, vd: ViewData) -> list[ViewData]:
-        """Both propellants side by side (Fig. 16): this tab's design for its propellant,
-        and for the other one the last design this tab used for it (else its default)."""
+        """The chosen pairs side by side (Fig. 16): this tab's design for its propellant,
+        and for the others the last design this tab used for them (else their default)."""
         out = []
-        for p in PROPELLANTS:
-            if p == vd.design.propellant:
-                out.append(vd)
-            else:
-                out.append(compute_view(self.state.design_for(p), self.mission, sections=self.app.sections,
-                                        cutaway=self.w_cutaway.value))
+        for p, cb in self.w_pairs.items():
+            if not cb.value and p != vd.design.propellant:
+                continue
+            out.append(vd if p == vd.design.propellant else self._cached_view(self.state.design_for(p)))
         return out
 
     def _on_view(self):
-        self.scene_view.show(self.w_view.value)
-        self.scene_view.set_camera(self.w_view.value, current=self.view)
+        v = self.w_view.value
+        self.scene_view.show(v)
+        self.w_camera.visible = v == MOON
+        self.scene_view.set_camera(v, current=self.view)
         self.request()
+
+    def set_camera_preset(self, preset: str) -> None:
+        """A Moon-view camera preset (:data:`explorer.app.scene.CAMERA_PRESETS`)."""
+        self.scene_view.set_camera(MOON, preset=preset)
+
+    def _on_exaggeration(self):
+        k = {_exaggeration_label(x): x for x in EXAGGERATIONS}[self.w_exag.value]
+        self.scene_view.set_exaggeration(k)
+        self.w_legend.content = readouts.phase_legend_markdown(k)
+        self.request()
+        if self.w_view.value == MOON:
+            self.scene_view.set_camera(MOON)
+
+    # ------------------------------------------------------------------ compare
+    def pin_reference(self) -> None:
+        """Pin the current design as design A of the comparison."""
+        self.reference, self.reference_label = self.design, self.design_label or "custom"
+        self.request()
+
+    def pin_best(self) -> None:
+        """Pin the optimiser's best as design A (the current design stays B)."""
+        if self.best_design is None:
+            self._message("the optimiser has no best design yet")
+            self.plots.w_cmp_table.content = "*The optimiser has no best design yet: start a run in the Optimise tab.*"
+            return
+        self.reference, self.reference_label = self.best_design, BEST
+        self.request()
+
+    def clear_reference(self) -> None:
+        self.reference, self.reference_label = None, ""
+        self.request()
+
+    def swap_reference(self) -> None:
+        """Edit A: the pinned design becomes the current one and the current one is pinned."""
+        if self.reference is None:
+            return
+        a, la = self.reference, self.reference_label
+        self.reference, self.reference_label = self.design, self.design_label or "custom"
+        self.set_design(a, label=la)
+
+    # ------------------------------------------------------------------ sweep
+    def run_sweep(self, name: str | None = None, points: int | str | None = None, lo=None, hi=None):
+        """Sweep one variable over its range (defaults: the Sweep tab's entries); errors are
+        shown in the tab. Returns the :class:`explorer.app.sweep.SweepResult` or None."""
+        pp = self.plots
+        name = name or pp.w_sw_var.value
+        try:
+            n = points if isinstance(points, int) else parse_number(points if points is not None else pp.w_sw_points.value)
+            if n != int(n):
+                raise ValueError(f"points = {n:g} is not a whole number")
+            lo = (parse_number(pp.w_sw_from.value) if pp.w_sw_from.value.strip() else None) if lo is None else lo
+            hi = (parse_number(pp.w_sw_to.value) if pp.w_sw_to.value.strip() else None) if hi is None else hi
+            res = sweep(self.design, name, lo, hi, int(n), self.mission)
+        except ValueError as e:
+            pp.sweep_message(f"Sweep not run: {e}")
+            return None
+        self.sweep_result = res
+        with self.app.server.atomic():
+            pp.show_sweep(res)
+        self.app.server.flush()
+        return res
+
+    def apply_sweep_best(self) -> None:
+        res = self.sweep_result
+        if res is None or res.best_feasible() is None:
+            return
+        v = float(res.values[res.best_feasible()])
+        self.set_design(res.design.replace(**{res.name: v}), label=f"sweep best {res.name}")
 
     # ------------------------------------------------------------------ flight time
     def _update_time_slider(self, vd: ViewData):
@@ -431,18 +660,47 @@ class ExplorerSession:
         self._play_thread = threading.Thread(target=run, name="explorer-play", daemon=True)
         self._play_thread.start()
 
-    # ------------------------------------------------------------------ export
+    # ------------------------------------------------------------------ files, links
+    def link(self) -> str:
+        """A link that opens this design (the explorer's address + the design fragment)."""
+        return f"{self.app.url}/#{persist.design_fragment(self.design)}"
+
+    def copy_link(self) -> None:
+        if self.client is not None:
+            persist.show_link(self.client, self.link())
+        self.w_files_msg.content = "link copied (it is also in the address bar)"
+
+    def open_design_file(self, content: bytes, name: str = "design.json") -> None:
+        """Open a design JSON (the format *Download design* writes); errors are shown."""
+        import json
+
+        try:
+            d = Design.from_dict(json.loads(content.decode("utf-8")))
+            d.validate()
+        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as e:
+            self.w_files_msg.content = f"**cannot open {html.escape(name)}:** {html.escape(str(e))}"
+            return
+        self.w_files_msg.content = f"opened {html.escape(name)}"
+        self.set_design(d, label=name)
+
     def export_bytes(self, kind: str) -> tuple[str, bytes]:
-        """(filename, content) of the current design: ``json``, ``glb`` or ``stl``."""
+        """(filename, content) of the current design: ``json``, ``glb``, ``stl``, ``html``
+        (the report) or ``csv`` (the time histories)."""
         from explorer.mesh import glb_bytes, stl_bytes
 
         d = self.design
         stem = f"design_{d.propellant}"
         if kind == "json":
             return stem + ".json", (dumps(d.to_dict()) + "\n").encode()
-        if kind not in ("glb", "stl"):
-            raise ValueError(f"kind = {kind!r}; allowed: json, glb, stl")
-        vd = self.view if self.view is not None and self.view.design == d else compute_view(d, self.mission, meshes=False)
+        if kind not in ("glb", "stl", "html", "csv"):
+            raise ValueError(f"kind = {kind!r}; allowed: json, glb, stl, html, csv")
+        vd = self.view if (self.view is not None and self.view.design == d and self.view.mission == self.mission) \
+            else compute_view(d, self.mission, meshes=False)
+        if kind == "html":
+            return (f"report_{d.propellant}.html",
+                    report_html(vd, self.design_label, PROPELLANTS[d.propellant].label, self.link()).encode())
+        if kind == "csv":
+            return f"histories_{d.propellant}.csv", history_csv(vd).encode()
         if vd.geometry is None:
             raise ValueError(f"this design has no drawable geometry ({vd.mesh_error})")
         cut = bool(self.w_cutaway.value)
@@ -453,16 +711,41 @@ class ExplorerSession:
         try:
             name, data = self.export_bytes(kind)
         except ValueError as e:
+            self.w_files_msg.content = f"**cannot export:** {html.escape(str(e))}"
             self._message(str(e))
             return
         target = self.client if self.client is not None else self.app.server
         target.send_file_download(name, data, save_immediately=True)
+        self.w_files_msg.content = f"downloaded {name} ({len(data):,} bytes)"
+
+    # ------------------------------------------------------------------ browser state
+    def restore_from_browser(self, timeout: float = 5.0) -> str:
+        """Ask the page for its tab id and address; restore the stored state or the linked
+        design (:func:`explorer.app.persist.restore`). Returns what happened."""
+        if self.client is None:
+            return ""
+        hs = persist.handshake(self.client, timeout=timeout)
+        self.tab_id = hs.get("tab")
+        saved = self.client.local_storage.get_item(persist.STATE_KEY + self.tab_id, timeout=timeout) \
+            if self.tab_id else None
+        st, note = persist.restore(saved, hs.get("hash", ""))
+        if st is not None:
+            with self.state.lock:
+                self.state = st
+            self._frame_next = True
+            self._sync_widgets()
+        self.restore_note = note
+        if note:
+            self._message(note)
+        self.request()
+        return note
 
     # ------------------------------------------------------------------ teardown
     def close(self):
         self._closed = True
         self._play_stop.set()
         self.worker.close()
-        panel = getattr(self, "optimise_panel", None)  # a closed tab stops its run and live viewer
+        panel = getattr(self, "optimise_panel", None)  # a closed tab stops its run
         if panel is not None:
             panel.close()
+

@@ -15,13 +15,16 @@ from model.design import DESIGN_SPACE, Design
 from model.presets import get_preset, preset_names
 from model.propellants import PROPELLANTS
 
-__all__ = ["DesignState", "UNDO_MERGE_S", "clip_to_bounds", "default_design", "parse_value",
+__all__ = ["DesignState", "UNDO_MERGE_S", "clip_to_bounds", "default_design", "parse_number", "parse_value",
            "saved_session_designs", "switch_propellant"]
 
 #: undo: consecutive changes of one variable within this many seconds are one undo step (a drag)
 UNDO_MERGE_S = 1.5
 #: undo steps kept per tab
 UNDO_DEPTH = 200
+#: undo / redo steps kept in the browser's storage (a reload restores them)
+PERSIST_DEPTH = 50
+STATE_FORMAT = "lunar-ascent-explorer-state-1"
 
 
 def default_design(propellant: str) -> tuple[Design, str]:
@@ -87,45 +90,72 @@ def switch_propellant(design: Design, propellant: str) -> Design:
     return clip_to_bounds(Design.from_dict(d))
 
 
+def parse_number(text) -> float:
+    """A number as people type it: ``1e3``, ``2e-1``, ``0.5``, ``" 1.2 "``, ``-3``, ``.5``,
+    a Unicode minus. ValueError (the text quoted) for anything else, including a comma
+    (ambiguous: decimal or thousands), ``nan`` and ``inf``."""
+    raw = str(text)
+    t = raw.strip().replace("\u2212", "-")
+    if not t:
+        raise ValueError("an empty entry is not a number")
+    if "," in t:
+        raise ValueError(f"{raw!r} is not a number (use a decimal point, not a comma)")
+    try:
+        v = float(t)
+    except ValueError:
+        raise ValueError(f"{raw!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{raw!r} is not a finite number")
+    return v
+
+
 def parse_value(name: str, text: str, propellant: str) -> float:
-    """Exact-entry parser: ``text`` as a number for variable ``name``, within its bounds.
+    """Exact-entry parser: ``text`` (:func:`parse_number`) as the value of variable
+    ``name``, within its bounds.
 
     Raises ValueError naming the variable, the value and the allowed range."""
     i = DESIGN_SPACE.index(name)
     lo, hi = DESIGN_SPACE.bounds(propellant)
     unit = DESIGN_SPACE.variables[i].unit
+    u = "" if unit == "-" else f" {unit}"
     try:
-        v = float(str(text).strip())
-    except ValueError:
-        raise ValueError(f"{name} = {text!r} is not a number; allowed: [{lo[i]:g}, {hi[i]:g}] {unit}") from None
-    if not math.isfinite(v) or v < lo[i] or v > hi[i]:
-        raise ValueError(f"{name} = {text.strip()} {unit} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
+        v = parse_number(text)
+    except ValueError as e:
+        raise ValueError(f"{name}: {e}; allowed: {lo[i]:g} to {hi[i]:g}{u}") from None
+    if v < lo[i] or v > hi[i]:
+        side = "below the lower bound" if v < lo[i] else "above the upper bound"
+        raise ValueError(f"{name} = {v:g}{u} is {side}; allowed: {lo[i]:g} to {hi[i]:g}{u}"
                          + (f" for propellant {propellant}" if name == "a" else ""))
     return v
 
 
 class DesignState:
     """The design of one tab, thread-safe: current design and its label, the design it
-    opened on, the last design used for each propellant, and an undo stack in which a
-    drag (changes of one variable within :data:`UNDO_MERGE_S`) is one step."""
+    opened on, the last design used for each propellant, and undo / redo stacks in which
+    a drag (changes of one variable within :data:`UNDO_MERGE_S`) is one step. Each step
+    keeps its design's label, so after an undo the label names the design restored."""
 
     def __init__(self, design: Design, label: str = ""):
         self.lock = threading.RLock()
         self.design: Design = clip_to_bounds(design)
         self.label = label
         self.start = self.design
+        self.start_label = label
         self.by_propellant: dict[str, Design] = {self.design.propellant: self.design}
-        self.undo_stack: deque[tuple[Design, str | None, float]] = deque(maxlen=UNDO_DEPTH)
+        #: (design, label, variable name or None, monotonic time) of each earlier state
+        self.undo_stack: deque[tuple[Design, str, str | None, float]] = deque(maxlen=UNDO_DEPTH)
+        self.redo_stack: deque[tuple[Design, str]] = deque(maxlen=UNDO_DEPTH)
         self.mission = None  #: whose design-space bounds apply (None: Table 3; the Mission panel sets it)
 
     def _push_undo(self, name: str | None) -> None:
         now = time.monotonic()
+        self.redo_stack.clear()  # a new edit ends the redo branch
         if name is not None and self.undo_stack:
-            _, last_name, last_t = self.undo_stack[-1]
+            d, lab, last_name, last_t = self.undo_stack[-1]
             if last_name == name and now - last_t < UNDO_MERGE_S:
-                self.undo_stack[-1] = (self.undo_stack[-1][0], name, now)  # one drag = one undo step
+                self.undo_stack[-1] = (d, lab, name, now)  # one drag = one undo step
                 return
-        self.undo_stack.append((self.design, name, now))
+        self.undo_stack.append((self.design, self.label, name, now))
 
     def _set(self, design: Design, label: str) -> None:
         self.design = design
@@ -138,7 +168,8 @@ class DesignState:
             if value == getattr(self.design, name):
                 return False
             self._push_undo(name)
-            self._set(self.design.replace(**{name: value}), "edited")
+            base = self.label if self.label.startswith("edited") else f"edited from {self.label or 'custom'}"
+            self._set(self.design.replace(**{name: value}), base)
         return True
 
     def set_design(self, design: Design, label: str = "", undoable: bool = True) -> Design:
@@ -155,8 +186,19 @@ class DesignState:
         with self.lock:
             if not self.undo_stack:
                 return False
-            prev, _, _ = self.undo_stack.pop()
-            self._set(prev, "undo")
+            prev, label, _, _ = self.undo_stack.pop()
+            self.redo_stack.append((self.design, self.label))
+            self._set(prev, label)
+        return True
+
+    def redo(self) -> bool:
+        """Re-apply the last undone step; False when there is nothing to redo."""
+        with self.lock:
+            if not self.redo_stack:
+                return False
+            nxt, label = self.redo_stack.pop()
+            self.undo_stack.append((self.design, self.label, None, time.monotonic()))
+            self._set(nxt, label)
         return True
 
     def design_for(self, propellant: str) -> Design:
@@ -164,3 +206,31 @@ class DesignState:
         with self.lock:
             d = self.by_propellant.get(propellant)
         return d if d is not None else default_design(propellant)[0]
+
+    # ---------------------------------------------------------------- persistence
+    def to_dict(self, depth: int = PERSIST_DEPTH) -> dict:
+        """The state as plain data (the browser keeps it so a reload restores it):
+        design, label, the opening design and the last ``depth`` undo and redo steps."""
+        with self.lock:
+            return {"format": STATE_FORMAT, "design": self.design.to_dict(), "label": self.label,
+                    "start": self.start.to_dict(), "start_label": self.start_label,
+                    "undo": [[d.to_dict(), lab] for d, lab, _, _ in list(self.undo_stack)[-depth:]],
+                    "redo": [[d.to_dict(), lab] for d, lab in list(self.redo_stack)[-depth:]]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "DesignState":
+        """Inverse of :meth:`to_dict`; ValueError names what is wrong (a design outside
+        the bounds is clipped, an unknown propellant refused)."""
+        if not isinstance(data, dict) or data.get("format") != STATE_FORMAT:
+            raise ValueError(f"saved state format = {data.get('format') if isinstance(data, dict) else data!r}; "
+                             f"allowed: {STATE_FORMAT}")
+        st = cls(Design.from_dict(data["start"]), str(data.get("start_label", "")))
+        for d, lab in data.get("undo", []):
+            st.undo_stack.append((clip_to_bounds(Design.from_dict(d)), str(lab), None, -math.inf))
+        for d, lab in data.get("redo", []):
+            st.redo_stack.append((clip_to_bounds(Design.from_dict(d)), str(lab)))
+        st._set(clip_to_bounds(Design.from_dict(data["design"])), str(data.get("label", "")))
+        for d, _, _, _ in st.undo_stack:
+            st.by_propellant.setdefault(d.propellant, d)
+        st.by_propellant[st.design.propellant] = st.design
+        return st

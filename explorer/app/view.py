@@ -12,7 +12,8 @@ from model.design import Design
 from model.evaluate import Evaluation, evaluate_design
 from model.mission import DEFAULT_MISSION, Mission
 
-from .charts import chart_data
+from .charts import burn_series, chart_data
+from .quantities import BURN1, flight_quantities, lowest_point
 
 __all__ = ["ViewData", "compute_view", "flight_state_at", "flown_history", "report_value"]
 
@@ -31,6 +32,10 @@ class ViewData:
     mesh_error: str | None = None
     history: dict | None = None  #: flight history (None when the motor cannot work)
     charts: dict = field(default_factory=dict)  #: chart name -> tuple of 1-D arrays (x first)
+    q: dict | None = None  #: :func:`explorer.app.quantities.flight_quantities` of the flown history
+    burns: dict | None = None  #: :func:`explorer.app.charts.burn_series` (None when the motor cannot work)
+    lowest: dict | None = None  #: :func:`explorer.app.quantities.lowest_point`
+    mission: Mission = DEFAULT_MISSION
     compute_s: float = 0.0
 
 
@@ -69,7 +74,7 @@ def flight_state_at(history: dict | None, t: float) -> dict | None:
 
 
 def compute_view(design: Design, mission: Mission = DEFAULT_MISSION, sections: int = 48,
-                 cutaway: bool = True, meshes: bool = True) -> ViewData:
+                 cutaway: bool = True, meshes: bool = True, window: str = BURN1) -> ViewData:
     """Evaluate ``design`` and prepare its meshes, flown history and chart data. Never raises
     for a design that passes :meth:`Design.validate`; motor/flight failures come back as
     ``reason``."""
@@ -88,8 +93,11 @@ def compute_view(design: Design, mission: Mission = DEFAULT_MISSION, sections: i
     except (ValueError, ArithmeticError) as e:  # e.g. a motor too degenerate to draw
         geom, mesh_d, mesh_err = None, {}, str(e)
     history = flown_history(ev.flight.history) if motor_ok else None
+    burns = burn_series(ev) if motor_ok else None
+    q = flight_quantities(history, mission, burns, float(burns["t1"])) if history is not None and len(history["t"]) > 1 else None
     vd = ViewData(design=design, evaluation=ev, report=rep, reason=reason, motor_ok=motor_ok, geometry=geom,
-                  meshes=mesh_d, mesh_error=mesh_err, history=history)
-    vd.charts = chart_data(vd)
+                  meshes=mesh_d, mesh_error=mesh_err, history=history, q=q, burns=burns,
+                  lowest=lowest_point(history, mission) if q is not None else None, mission=mission)
+    vd.charts = chart_data(vd, window)
     vd.compute_s = time.perf_counter() - t0
     return vd

@@ -1,0 +1,241 @@
+"""The *Plots* panel of a tab: a wide, dockable chart area beside the 3-D view (viser's
+panel system), with tabs
+
+* **Profile**: altitude against downrange (whole ascent) and a zoom on burn 1 down to
+  the lowest point of the coast, with the lowest-point readout;
+* **Flight**: altitude, speeds, acceleration and thrust-to-weight, mass, angles and the
+  osculating orbit against mission time, in a chosen window (burn 1 by default: the
+  ~3,500 s coast would squeeze the burns);
+* **Motor**: thrust, mass flows, p_c, D_t, c*, O/F, Isp, regression rate over burning time;
+* **X-Y**: any quantity against any other (OpenRocket's plot of any variable);
+* **Compare**: a pinned design A against the design being edited, B: a table of
+  differences and overlaid plots (:mod:`explorer.app.compare`);
+* **Sweep**: lambda and feasibility against one variable over its range, the feasible
+  stretches shaded (:mod:`explorer.app.sweep`).
+
+uPlot charts get explicit y ranges (:func:`nice_range`): its automatic range breaks on
+the gaps (NaN) that separate the flight phases and the two overlaid designs.
+"""
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+
+from model.design import DESIGN_SPACE
+
+from .charts import CHARTS, Series, add_chart, add_charts, uplot_config
+from .compare import OVERLAYS, difference_markdown, overlay_data
+from .layout import PLOTS_WIDTH_PX
+from .quantities import BURN1, QUANTITIES, TIME_WINDOWS, quantity, window_mask
+from .readouts import lowest_text
+from .sweep import DEFAULT_POINTS, feasible_intervals, sweep_chart_data
+
+__all__ = ["NONE", "PlotsPanel", "nice_range"]
+
+NONE = "(none)"
+_TITLES = {q.title: q.key for q in QUANTITIES}
+_SWEEP_SERIES = (Series("feasible (shaded)", "rgba(47,158,68,0.5)", 0.0),
+                 Series("λ (feasible)", "#2f9e44", 2.5), Series("λ (every point)", "#868e96", 1.2, dash=(4, 3)),
+                 Series("current value", "#e03131", 0.0))
+
+
+def nice_range(values, pad: float = 0.04) -> tuple[float, float]:
+    """A y range holding every finite value of the arrays ``values``, padded and rounded
+    to a round step (so uPlot's ticks stay round)."""
+    finite = [np.asarray(v, float)[np.isfinite(np.asarray(v, float))] for v in values]
+    finite = [f for f in finite if f.size]
+    if not finite:
+        return (0.0, 1.0)
+    lo = float(min(f.min() for f in finite))
+    hi = float(max(f.max() for f in finite))
+    span = hi - lo
+    floor = max(0.02 * abs(0.5 * (lo + hi)), 1e-9)  # a flat curve: a band of +-1 % around it
+    if span < floor:
+        lo, hi = 0.5 * (lo + hi) - 0.5 * floor, 0.5 * (lo + hi) + 0.5 * floor
+        span = floor
+    lo, hi = lo - pad * span, hi + pad * span
+    step = 10.0 ** math.floor(math.log10((hi - lo) / 5.0))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if (hi - lo) / (m * step) <= 6:
+            step *= m
+            break
+    return (math.floor(lo / step) * step, math.ceil(hi / step) * step)
+
+
+def push(handle, data: tuple[np.ndarray, ...], scale_of: list[str] | None = None) -> None:
+    """Set a chart's data, with explicit y ranges per scale (``scale_of[i]``: the scale of
+    series i + 1; default one scale ``y``)."""
+    scale_of = scale_of or ["y"] * (len(data) - 1)
+    scales = dict(handle.scales or {})
+    changed = False
+    for name in dict.fromkeys(scale_of):
+        ys = [d for d, s in zip(data[1:], scale_of) if s == name]
+        lo, hi = nice_range(ys)
+        new = {"auto": False, "range": [lo, hi]}
+        if scales.get(name) != new:
+            scales[name] = new
+            changed = True
+    if changed:
+        handle.scales = scales
+    handle.data = tuple(np.ascontiguousarray(d, dtype=np.float64) for d in data)
+
+
+class PlotsPanel:
+    """The Plots panel's widgets (see the module docstring); ``session`` provides the
+    designs and actions (:class:`explorer.app.session.ExplorerSession`)."""
+
+    def __init__(self, gui, session):
+        self.gui, self.session = gui, session
+        self.panel = gui.add_panel()
+        p = self.panel
+        with p.add_tab("Profile"):
+            self.w_lowest = gui.add_markdown("")
+            self.charts = add_charts(gui, "Profile")
+        with p.add_tab("Flight"):
+            self.w_window = gui.add_dropdown("Time window", TIME_WINDOWS, initial_value=BURN1)
+            self.w_window.on_update(lambda _: session.request())
+            self.charts.update(add_charts(gui, "Flight"))
+        with p.add_tab("Motor"):
+            self.charts.update(add_charts(gui, "Motor"))
+        with p.add_tab("X-Y"):
+            titles = tuple(_TITLES)
+            self.w_x = gui.add_dropdown("X", titles, initial_value=quantity("speed").title)
+            self.w_y1 = gui.add_dropdown("Y", titles, initial_value=quantity("altitude").title)
+            self.w_y2 = gui.add_dropdown("Y (right axis)", (NONE,) + titles, initial_value=quantity("mass").title)
+            self.w_xy_window = gui.add_dropdown("Time window", TIME_WINDOWS, initial_value=BURN1)
+            for w in (self.w_x, self.w_y1, self.w_y2, self.w_xy_window):
+                w.on_update(lambda _: self.update_xy())
+            self.w_xy_note = gui.add_markdown("")
+            self._xy_layout = ("speed", "altitude", "mass")
+            cfg = self._xy_config(*self._xy_layout)
+            self.h_xy = gui.add_uplot((np.array([0.0, 1.0]), np.zeros(2), np.zeros(2)), title="Any quantity against "
+                                      "any other", aspect=1.6, **cfg)
+        with p.add_tab("Compare"):
+            self.w_cmp_buttons = gui.add_button_group("Design A", ("Pin current", "Optimiser best", "Clear"))
+            self.w_cmp_buttons.on_click(lambda e: {"Pin current": session.pin_reference,
+                                                   "Optimiser best": session.pin_best,
+                                                   "Clear": session.clear_reference}[e.target.value]())
+            self.w_swap = gui.add_button("Swap: edit A, pin B", hint="make A the design you edit and pin the current one")
+            self.w_swap.on_click(lambda _: session.swap_reference())
+            self.w_cmp_table = gui.add_markdown("*Pin a design as A (the current one, or the optimiser's best), then "
+                                                "edit: B is always the design you are editing.*")
+            self.cmp_charts = {name: add_chart(gui, title, xl, (Series("A", "#868e96", 2.0, dash=(5, 3)),
+                                                                Series("B (current)", "#1c7ed6", 2.0)), (("y", yl),))
+                               for name, title, xl, yl, _ in OVERLAYS}
+        with p.add_tab("Sweep"):
+            self.w_sw_var = gui.add_dropdown("Variable", DESIGN_SPACE.names, initial_value="t_co",
+                                             hint="choosing a variable runs the sweep")
+            self.w_sw_var.on_update(lambda _: session.run_sweep())
+            self.w_sw_points = gui.add_text("Points", str(DEFAULT_POINTS), hint="designs in the sweep (2 to 5000)")
+            self.w_sw_from = gui.add_text("From", "", hint="empty: the variable's lower bound")
+            self.w_sw_to = gui.add_text("To", "", hint="empty: the variable's upper bound")
+            self.w_sw_run = gui.add_button("Run sweep", color="blue")
+            self.w_sw_run.on_click(lambda _: session.run_sweep())
+            self.w_sw_msg = gui.add_markdown("*One batch evaluation of the designs: the current design with one "
+                                             "variable swept over its range.*")
+            self.h_sweep = add_chart(gui, "λ against the swept variable (feasible shaded)", "t_co [s]", _SWEEP_SERIES,
+                                     (("y", "λ = m_u/m_0"),), visible=False)
+            self.h_sweep_cost = add_chart(gui, "cost (Eq. 34), log10", "t_co [s]", (Series("log10 cost", "#d98c1a"),),
+                                          (("y", "log10 cost"),), visible=False)
+            self.w_sw_best = gui.add_button("Set the variable to the best feasible value", visible=False)
+            self.w_sw_best.on_click(lambda _: session.apply_sweep_best())
+        p.dock_left()
+        p.set_width(PLOTS_WIDTH_PX)
+
+    # ---------------------------------------------------------------- updates
+    @property
+    def window(self) -> str:
+        return self.w_window.value
+
+    def update(self, vd) -> None:
+        """Push ``vd``'s charts (in ``server.atomic()``)."""
+        for c in CHARTS:
+            push(self.charts[c.name], vd.charts[c.name], [s.scale for s in c.series])
+        self.w_lowest.content = (f"**Lowest point after burn 1:** {lowest_text(vd)}"
+                                 + (f" · burn-1 cutoff at {vd.lowest['cutoff_altitude']:,.0f} m"
+                                    if vd.lowest is not None else "")
+                                 + "  \nThe coast is a Kepler arc over a smooth Moon: its lowest point is its "
+                                   "periapsis (exact, not sampled).")
+        self.update_xy(vd)
+
+    def _xy_config(self, kx: str, k1: str, k2: str | None) -> dict:
+        series = (Series(quantity(k1).title, "#1c7ed6"),
+                  Series(quantity(k2).title if k2 else NONE, "#e8590c", scale="y2"))
+        axes = (("y", quantity(k1).title), ("y2", quantity(k2).title if k2 else ""))
+        cfg = uplot_config(quantity(kx).title, series, axes)
+        if not k2:
+            cfg["series"] = cfg["series"][:2] + ({**cfg["series"][2], "show": False},)
+        return cfg
+
+    def update_xy(self, vd=None) -> None:
+        """Redraw the X-Y chart (always two y series; the second hidden when it is (none))."""
+        vd = vd if vd is not None else self.session.view
+        if vd is None:
+            return
+        kx, k1 = _TITLES[self.w_x.value], _TITLES[self.w_y1.value]
+        k2 = _TITLES.get(self.w_y2.value)
+        if (kx, k1, k2) != self._xy_layout:
+            cfg = self._xy_config(kx, k1, k2)
+            self.h_xy.series, self.h_xy.axes = cfg["series"], cfg["axes"]
+            self._xy_layout = (kx, k1, k2)
+        if vd.q is None:
+            push(self.h_xy, (np.array([0.0, 1.0]), np.zeros(2), np.zeros(2)), ["y", "y2"])
+            return
+        m = window_mask(vd.q["phase"], self.w_xy_window.value)
+        x = np.asarray(vd.q[kx], float)[m] * quantity(kx).factor
+        y1 = np.asarray(vd.q[k1], float)[m] * quantity(k1).factor
+        y2 = np.asarray(vd.q[k2], float)[m] * quantity(k2).factor if k2 else np.zeros_like(x)
+        # uPlot draws against an increasing x: a quantity that turns back is drawn in time order, with a note
+        monotone = bool(np.all(np.diff(x) >= 0))
+        self.w_xy_note.content = "" if monotone else (
+            "*X turns back in this window: the curve is drawn in time order (hover values follow the samples).*")
+        push(self.h_xy, (x, y1, y2), ["y", "y2"])
+
+    def update_compare(self, a, b, label_a: str, label_b: str) -> None:
+        if a is None:
+            self.w_cmp_table.content = ("*Pin a design as A (the current one, or the optimiser's best), then edit: "
+                                        "B is always the design you are editing.*")
+            for h in self.cmp_charts.values():
+                push(h, (np.array([0.0, 1.0]), np.zeros(2), np.zeros(2)))
+            return
+        self.w_cmp_table.content = difference_markdown(a, b, label_a, label_b)
+        for name, data in overlay_data(a, b).items():
+            push(self.cmp_charts[name], data)
+
+    def show_sweep(self, res, stale: bool = False) -> None:
+        """Draw a :class:`explorer.app.sweep.SweepResult`."""
+        var = DESIGN_SPACE.variables[DESIGN_SPACE.index(res.name)]
+        xl = f"{var.symbol} [{var.unit}]" if var.unit != "-" else var.symbol
+        data, (y_lo, y_hi) = sweep_chart_data(res)
+        cfg = uplot_config(xl, _SWEEP_SERIES, (("y", "λ = m_u/m_0"),))
+        ser = list(cfg["series"])
+        # the feasible band: the first series sits at the top where feasible (the bottom elsewhere), filled down
+        ser[1] = {**ser[1], "fill": "rgba(47,158,68,0.18)", "fillTo": y_lo}
+        ser[4] = {**ser[4], "points": {"show": True, "size": 9, "stroke": "#e03131", "fill": "#e03131"}}
+        self.h_sweep.series = tuple(ser)
+        self.h_sweep.axes = cfg["axes"]
+        self.h_sweep.scales = {"x": {"time": False}, "y": {"auto": False, "range": [y_lo, y_hi]}}
+        self.h_sweep.data = tuple(np.ascontiguousarray(d, np.float64) for d in data)
+        self.h_sweep.visible = self.h_sweep_cost.visible = True
+        cfgc = uplot_config(xl, (Series("log10 cost", "#d98c1a"),), (("y", "log10 cost"),))
+        self.h_sweep_cost.axes = cfgc["axes"]
+        push(self.h_sweep_cost, (res.values, np.log10(np.maximum(res.cost, 1e-12))))
+        iv = feasible_intervals(res)
+        best = res.best_feasible()
+        u = "" if var.unit == "-" else f" {var.unit}"
+        txt = (f"**{len(res.values)} designs** in {res.wall_s * 1e3:.0f} ms (one batch): {var.symbol} from "
+               f"{res.values[0]:g} to {res.values[-1]:g}{u}, the other 15 variables fixed. ")
+        if iv:
+            txt += "Feasible for " + ", ".join(f"{a:.4g} to {b:.4g}{u}" if a != b else f"{a:.4g}{u}" for a, b in iv)
+            txt += f"; best feasible λ = {res.lam[best]:.4f} at {res.values[best]:.5g}{u}."
+        else:
+            txt += "**No feasible design** in this range."
+        if stale:
+            txt += "  \n*The design has changed since this sweep: run it again.*"
+        self.w_sw_msg.content = txt
+        self.w_sw_best.visible = best is not None
+
+    def sweep_message(self, text: str) -> None:
+        self.w_sw_msg.content = html.escape(text)

@@ -1,0 +1,105 @@
+"""A one-variable sweep: lambda, feasibility and cost against one design variable over
+its range, every other variable fixed at the current design's value.
+
+One call of the batch evaluator (:func:`model.evaluate.evaluate`, the same one the
+optimiser uses) for all points: a few hundred designs take a fraction of a second
+(``benchmarks/explorer_latency.py`` measures 300). The chart shows lambda of the feasible
+points, lambda of all points (dashed: an infeasible design's lambda does not count), the
+feasible intervals shaded and the current value.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.design import DESIGN_SPACE, Design
+from model.evaluate import evaluate
+from model.mission import DEFAULT_MISSION, Mission
+
+__all__ = ["DEFAULT_POINTS", "MAX_POINTS", "SweepResult", "feasible_intervals", "sweep", "sweep_chart_data"]
+
+DEFAULT_POINTS = 300
+MAX_POINTS = 5000
+
+
+@dataclass
+class SweepResult:
+    """Result of :func:`sweep` (SI values of the swept variable)."""
+
+    design: Design  #: the design swept around
+    name: str  #: swept variable
+    values: np.ndarray  #: (n,) values of the variable
+    lam: np.ndarray  #: (n,) payload ratio
+    feasible: np.ndarray  #: (n,) bool
+    cost: np.ndarray  #: (n,) Eq. 34
+    reason: np.ndarray  #: (n,) :class:`model.evaluate.Reason` codes
+    wall_s: float  #: evaluation time [s]
+
+    def best_feasible(self) -> int | None:
+        """Index of the feasible point with the largest lambda (None when none is feasible)."""
+        if not self.feasible.any():
+            return None
+        return int(np.argmax(np.where(self.feasible, self.lam, -np.inf)))
+
+
+def sweep(design: Design, name: str, lo: float | None = None, hi: float | None = None,
+          points: int = DEFAULT_POINTS, mission: Mission = DEFAULT_MISSION) -> SweepResult:
+    """Evaluate ``points`` designs: ``design`` with ``name`` from ``lo`` to ``hi`` (default
+    its bounds), in one batch. ValueError names a bad variable, range or count."""
+    try:
+        i = DESIGN_SPACE.index(name)
+    except KeyError as e:
+        raise ValueError(str(e).strip('"')) from None
+    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant)
+    lo = float(b_lo[i]) if lo is None else float(lo)
+    hi = float(b_hi[i]) if hi is None else float(hi)
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 2 <= points <= MAX_POINTS:
+        raise ValueError(f"points = {points!r} is not allowed; need an integer from 2 to {MAX_POINTS}")
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not b_lo[i] <= lo < hi <= b_hi[i]:
+        raise ValueError(f"sweep range of {name} = [{lo:g}, {hi:g}] is not allowed; need "
+                         f"{b_lo[i]:g} <= from < to <= {b_hi[i]:g}")
+    vals = np.linspace(lo, hi, int(points))
+    x = np.repeat(design.to_array()[None, :], int(points), axis=0)
+    x[:, i] = vals
+    t0 = time.perf_counter()
+    ev = evaluate(x, design.propellant, mission)
+    wall = time.perf_counter() - t0
+    return SweepResult(design=design, name=name, values=vals, lam=np.asarray(ev.lam, float),
+                       feasible=np.asarray(ev.feasible, bool), cost=np.asarray(ev.cost, float),
+                       reason=np.asarray(ev.reason, int), wall_s=wall)
+
+
+def feasible_intervals(res: SweepResult) -> list[tuple[float, float]]:
+    """The [from, to] stretches of the swept values where the designs are feasible."""
+    out, start = [], None
+    for v, f in zip(res.values, res.feasible):
+        if f and start is None:
+            start = v
+        if not f and start is not None:
+            out.append((float(start), float(prev)))
+            start = None
+        prev = v
+    if start is not None:
+        out.append((float(start), float(res.values[-1])))
+    return out
+
+
+def sweep_chart_data(res: SweepResult, factor: float = 1.0) -> tuple[tuple[np.ndarray, ...], tuple[float, float]]:
+    """uPlot data (x in display units; the feasible band's top, at the axis top where
+    feasible and at its bottom elsewhere; lambda of the feasible points; lambda of every
+    point; the current value as a mark at the top) and the lambda axis range."""
+    x = res.values * factor
+    lam_all = np.where(res.lam > 0, res.lam, np.nan)  # 0: the motor has no usable mass
+    finite = lam_all[np.isfinite(lam_all)]
+    top = float(finite.max()) if finite.size else 1.0
+    bottom = float(finite.min()) if finite.size else 0.0
+    pad = max(0.05 * (top - bottom), 0.01 * abs(top), 1e-4)
+    y_lo, y_hi = bottom - pad, top + pad
+    band_top = np.where(res.feasible, y_hi, y_lo)
+    lam_feas = np.where(res.feasible, res.lam, np.nan)
+    cur = float(getattr(res.design, res.name)) * factor
+    mark = np.where(np.abs(x - cur) <= 0.5 * (x[1] - x[0]), y_hi, np.nan)
+    return (x, band_top, lam_feas, lam_all, mark), (y_lo, y_hi)
