@@ -313,36 +313,66 @@ def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
     import viser
 
     from explorer.app.optimise_panel import add_optimise_panel
+    from explorer.recording.viewer import LiveViewer
+    from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM
+    from model.study import default_iterations, default_options
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     api = FakeSession()
+    viewer = LiveViewer("web")  # the explorer's one viewer, shared by every run
     try:
-        panel = add_optimise_panel(server.gui, api, sessions_dir=tmp_path, live_viewer=True)
-        panel.w_particles.value, panel.w_iterations.value, panel.w_seed.value = N, 3, 4
-        panel.start()
+        panel = add_optimise_panel(server.gui, api, sessions_dir=tmp_path, viewer=lambda: viewer)
+        # the CLI's defaults, from the one source, and every registered algorithm offered
+        alg = ALGORITHMS[DEFAULT_ALGORITHM]
+        pop = alg.population(default_options(None, DEFAULT_ALGORITHM))
+        assert panel.algorithm == DEFAULT_ALGORITHM and panel.w_particles.value == str(pop)
+        assert panel.w_iterations.value == str(default_iterations(DEFAULT_ALGORITHM, pop))
+        assert {o.split(":")[0] for o in panel.w_alg.options} == set(ALGORITHMS)
+        link = panel.w_link.content
+        assert viewer.url and viewer.url.replace("&", "&amp;") in link  # known before Start
+        # bad entries: a message next to the control, no run
+        for text in ("abc", "0", "2.5", ""):
+            panel.w_iterations.value = text
+            assert panel.w_it_msg.visible and "iterations" in panel.w_it_msg.content
+            assert not panel.start() and not panel.running
+        panel.w_particles.value = "3"
+        assert panel.w_pop_msg.visible and "&gt;= 4" in panel.w_pop_msg.content
+        panel.w_particles.value, panel.w_iterations.value, panel.w_seed.value = str(N), "3", "4"
+        assert not (panel.w_pop_msg.visible or panel.w_it_msg.visible)
+        assert panel.start()
         assert panel.running and panel.w_start.disabled
         assert panel.wait(120)
         assert panel.error is None, panel.error
         d = panel.result
         assert d["status"] == "finished" and d["iterations_done"] == 3
         assert panel.w_progress.value == pytest.approx(100.0)
-        assert "127.0.0.1" in panel.w_link.content
-        assert api.best and api.shown[-1][0].to_dict() == d["design"]
+        assert api.best and api.best[-1][0].to_dict() == d["design"]  # offered as the best ...
+        assert api.shown == []  # ... never put into the user's design
         assert panel.w_sessions.value == panel.recorder.name
-        panel.w_sessions.value = panel.recorder.name
-        api.shown.clear()
-        panel.load_selected()
+        assert d["settings"]["algorithm"] == DEFAULT_ALGORITHM and panel.recorder.name in panel.w_sessions_table.content
+        panel.load_selected()  # the user's explicit choice
         assert api.shown[0][0] == Design.from_dict(d["design"])
-        # Stop: the run ends after the current iteration, marked stopped
-        panel.w_iterations.value = 50
+        # a second run, another algorithm: the same viewer and link
+        panel.w_alg.value = next(o for o in panel.w_alg.options if o.startswith("cmaes"))
+        assert panel.w_iterations.value == str(default_iterations("cmaes", int(panel.w_particles.value)))
+        panel.w_particles.value, panel.w_iterations.value = "8", "50"
         panel.start()
         panel.stop()
         assert panel.wait(120)
         assert panel.result["status"] == "stopped" and panel.result["iterations_done"] < 50
+        assert panel.result["settings"]["algorithm"] == "cmaes" and panel.w_link.content == link
+        assert viewer.running
+        # resume the stopped session from the page
+        panel.refresh_sessions()
+        panel.w_sessions.value = panel.recorder.name
+        stopped = panel.recorder.name
+        assert panel.resume_selected(iterations=panel.result["iterations_done"] + 2)
+        assert panel.wait(120) and panel.error is None, panel.error
+        assert panel.result["status"] == "finished" and panel.result["resumed_from"] == stopped
     finally:
         panel.close()
         server.stop()
-    assert panel.live is None or not panel.live.running
+        viewer.stop()
 
 
 def test_shipped_example_session_replays_and_round_trips(tmp_path):

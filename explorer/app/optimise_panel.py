@@ -1,14 +1,23 @@
-"""The explorer's "Optimise" panel (issue 6): start / stop a PSOGA run from the browser,
-watch it in rerun's web viewer, see the best rocket in the explorer's scene.
+"""The explorer's "Optimise" panel: run any registered optimiser from the browser, watch
+it in rerun's web viewer, and take its result when (and only when) the user says so.
 
-Wiring (explorer/app/server.py): ``install_optimise_panel(app)`` registers
-:func:`optimise_hook` with :meth:`ExplorerApp.add_optimise_hook`, so every tab gets its
-own panel inside its "Optimise" folder. The run goes to a background thread (the GUI
-and scene stay responsive); each improvement calls ``session_api.show_design`` (the
-sliders and scene follow the best design) and ``session_api.set_best_design``. The live
-stream is served by a :class:`explorer.recording.viewer.LiveViewer` on 127.0.0.1 (the
-panel shows its link) and saved as a session in the sessions folder
-(:mod:`explorer.recording.sessions`).
+* **Safe.** A run's best design arrives as "optimiser best" (the preset list, *Apply*
+  and *Compare* in the tab: :meth:`explorer.app.session.ExplorerSession.set_best_design`);
+  the design being edited is never replaced by the optimiser.
+* **The CLI's defaults.** Algorithm, population and iterations come from the one source
+  the CLI uses (:data:`model.optim.registry.ALGORITHMS`, :data:`DEFAULT_ALGORITHM`,
+  :func:`model.study.default_options`, :func:`model.study.default_iterations`); every
+  registered algorithm is offered. The estimated duration is shown before Start: the
+  evaluations of the run over the batch evaluator's speed, measured on this machine
+  (:func:`measured_rate`).
+* **One viewer.** The explorer's rerun web viewer is started once
+  (:meth:`explorer.app.server.ExplorerApp.ensure_viewer`) and every run is a new
+  recording in it, so the link is the same for every run and correct from the start.
+* **Consistent.** The status line, the best-so-far readout and the offered best design
+  all come from the same iteration state.
+* Bad population, iteration or seed entries get a message next to the control; saved
+  sessions are listed with lambda, feasibility, status and algorithm; a stopped,
+  interrupted or failed session can be resumed from its checkpoint.
 """
 from __future__ import annotations
 
@@ -17,99 +26,305 @@ import logging
 import threading
 import time
 
-from model.propellants import PROPELLANTS
-from model.study import default_options
+import numpy as np
 
-from ..recording.sessions import run_session
-from ..recording.store import best_design, list_sessions
-from ..recording.viewer import LiveViewer
+from model.design import DESIGN_SPACE, Design
+from model.evaluate import evaluate
+from model.optim.registry import ALGORITHMS, DEFAULT_ALGORITHM, get_algorithm
+from model.propellants import list_propellants
+from model.study import default_iterations, default_options
+
+from ..recording.sessions import resume_session, run_session
+from ..recording.store import best_design, list_sessions, load_session
+from .state import parse_number
 
 log = logging.getLogger("lunar_ascent.optimise_panel")
 
-__all__ = ["OptimisePanel", "add_optimise_panel", "install_optimise_panel", "optimise_hook"]
+__all__ = ["OptimisePanel", "add_optimise_panel", "estimate_seconds", "install_optimise_panel", "measured_rate",
+           "optimise_hook"]
+
+#: designs evaluated to measure the batch evaluator's speed for the duration estimate
+RATE_BATCH = 1000
+#: GUI updates of a run at most this often [s] (the last iteration is always shown)
+STATUS_EVERY_S = 0.25
+_rates: dict[str, float] = {}
+_rate_lock = threading.Lock()
+
+
+def measured_rate(propellant: str) -> float:
+    """Designs per second of one batch of :data:`RATE_BATCH` random Table 3 designs
+    through the batch evaluator, measured once per propellant and process."""
+    with _rate_lock:
+        if propellant in _rates:
+            return _rates[propellant]
+    lo, hi = DESIGN_SPACE.bounds(propellant)
+    x = np.random.default_rng(0).uniform(lo, hi, size=(RATE_BATCH, lo.size))
+    evaluate(x[:8], propellant)  # compile / load tables outside the timing
+    t0 = time.perf_counter()
+    evaluate(x, propellant)
+    rate = RATE_BATCH / max(time.perf_counter() - t0, 1e-6)
+    with _rate_lock:
+        _rates[propellant] = rate
+    return rate
+
+
+def estimate_seconds(population: int, iterations: int, rate: float) -> float:
+    """Wall time of a run: (iterations + 1) batches of ``population`` designs at ``rate``."""
+    return population * (iterations + 1) / rate
+
+
+def _fmt_duration(s: float) -> str:
+    if s < 60:
+        return f"{s:.0f} s"
+    m, sec = divmod(int(round(s)), 60)
+    return f"{m} min {sec:02d} s" if m < 60 else f"{m // 60} h {m % 60:02d} min"
+
+
+def _parse_count(what: str, text: str, lo: int) -> int:
+    try:
+        v = parse_number(text)
+    except ValueError as e:
+        raise ValueError(f"{what}: {e}; need a whole number >= {lo}") from None
+    if v != int(v) or v < lo:
+        raise ValueError(f"{what} = {text.strip()} is not allowed; need a whole number >= {lo}")
+    return int(v)
+
+
+def _alg_label(name: str) -> str:
+    return f"{name}: {ALGORITHMS[name].label}"
 
 
 class OptimisePanel:
-    """Widgets and the background run of one panel (see :func:`add_optimise_panel`)."""
+    """Widgets and the background run of one panel (see :func:`add_optimise_panel`).
 
-    def __init__(self, gui, session_api, sessions_dir=None, live_viewer: bool = True,
-                 default_particles: int = 200, default_iterations: int = 30, follow_best: bool = True):
+    ``viewer``: a callable returning the explorer's :class:`explorer.recording.viewer.LiveViewer`
+    (or None: no live view); ``live_viewer=False`` switches the live view off.
+    """
+
+    def __init__(self, gui, session_api, sessions_dir=None, live_viewer: bool = True, viewer=None,
+                 default_particles: int | None = None, default_iterations: int | None = None):
         self.gui, self.api = gui, session_api
         self.sessions_dir = sessions_dir
         self.live_viewer = live_viewer
-        self.follow_best = follow_best
-        self.live: LiveViewer | None = None
+        self._viewer = viewer
+        self.live = None
         self.thread: threading.Thread | None = None
         self.stop_event = threading.Event()
         self.result: dict | None = None
         self.recorder = None
         self.error: str | None = None
         self.iteration = 0
+        self.rate: float | None = None
+        self._override_pop, self._override_it = default_particles, default_iterations
         self._lock = threading.Lock()
-        prop0 = getattr(getattr(session_api, "design", None), "propellant", None) or next(iter(PROPELLANTS))
-        with gui.add_folder("Run PSOGA", expand_by_default=True):
-            self.w_prop = gui.add_dropdown("Propellant", tuple(PROPELLANTS), initial_value=prop0)
-            self.w_particles = gui.add_number("Particles", default_particles, min=4, max=100_000, step=1)
-            self.w_iterations = gui.add_number("Iterations", default_iterations, min=0, max=100_000, step=1)
-            self.w_seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+        prop0 = getattr(getattr(session_api, "design", None), "propellant", None) or list_propellants()[0]
+        with gui.add_folder("Run an optimiser", expand_by_default=True):
+            self.w_prop = gui.add_dropdown("Propellant", tuple(list_propellants()), initial_value=prop0)
+            self.w_alg = gui.add_dropdown("Algorithm", tuple(_alg_label(n) for n in ALGORITHMS),
+                                          initial_value=_alg_label(DEFAULT_ALGORITHM))
+            self.w_particles = gui.add_text("Population", "", hint="designs per iteration (PSOGA: particles N, "
+                                                                    "CMA-ES: popsize)")
+            self.w_pop_msg = gui.add_html("", visible=False)
+            self.w_iterations = gui.add_text("Iterations", "", hint="iterations after the initial population")
+            self.w_it_msg = gui.add_html("", visible=False)
+            self.w_seed = gui.add_text("Seed", "0", hint="seed of the optimiser's random generator")
+            self.w_seed_msg = gui.add_html("", visible=False)
+            self.w_estimate = gui.add_markdown("*estimating the duration ...*")
             self.w_start = gui.add_button("Start", color="green")
             self.w_stop = gui.add_button("Stop", color="red", disabled=True)
             self.w_progress = gui.add_progress_bar(0.0, animated=False)
-            self.w_status = gui.add_markdown("*idle*")
+            self.w_status = gui.add_markdown("*idle. The result is offered as \"optimiser best\"; your design stays "
+                                             "as it is until you Apply it.*")
             self.w_link = gui.add_html("")
         with gui.add_folder("Saved sessions", expand_by_default=False):
-            self.w_sessions = gui.add_dropdown("Session", self._session_names() or ("(none)",))
-            self.w_refresh = gui.add_button("Refresh list")
-            self.w_load = gui.add_button("Load best design")
+            self.w_sessions_table = gui.add_markdown("")
+            self.w_sessions = gui.add_dropdown("Session", ("(none)",))
+            self.w_sess_actions = gui.add_button_group("", ("Load best", "Compare", "Resume", "Refresh"))
             self.w_sess_msg = gui.add_markdown("")
+        self._set_defaults()
+        self.refresh_sessions()
+        self.w_alg.on_update(lambda _: self._set_defaults())
+        self.w_prop.on_update(lambda _: self._update_estimate())
+        self.w_particles.on_update(lambda _: self._validate())
+        self.w_iterations.on_update(lambda _: self._validate())
+        self.w_seed.on_update(lambda _: self._validate())
         self.w_start.on_click(lambda _: self.start())
         self.w_stop.on_click(lambda _: self.stop())
-        self.w_refresh.on_click(lambda _: self.refresh_sessions())
-        self.w_load.on_click(lambda _: self.load_selected())
+        self.w_sess_actions.on_click(lambda e: {"Load best": self.load_selected, "Compare": self.compare_selected,
+                                                "Resume": self.resume_selected,
+                                                "Refresh": self.refresh_sessions}[e.target.value]())
+        if self.live_viewer and self._viewer is not None:
+            try:
+                self.live = self._viewer()
+            except Exception as e:  # the explorer works without a live view
+                log.warning("no live rerun viewer: %s", e)
+                self.live = None
+            self._show_link()
+        threading.Thread(target=self._measure_rate, name="optimise-rate", daemon=True).start()
+
+    # ------------------------------------------------------------------ defaults, validation
+    @property
+    def algorithm(self) -> str:
+        return self.w_alg.value.split(":", 1)[0]
+
+    def _set_defaults(self) -> None:
+        """The CLI's defaults for the chosen algorithm (model/study.py, the registry)."""
+        alg = get_algorithm(self.algorithm)
+        pop = self._override_pop if self._override_pop is not None else alg.population(default_options(None, alg.name))
+        its = self._override_it if self._override_it is not None else default_iterations(alg.name, pop)
+        self.w_particles.value, self.w_iterations.value = str(pop), str(its)
+        self._validate()
+
+    def _msg(self, w, text: str) -> None:
+        w.content = f"<div class='la-msg'>{html.escape(text)}</div>" if text else ""
+        w.visible = bool(text)
+
+    def _read(self) -> tuple[int, int, int] | None:
+        """(population, iterations, seed) from the entries, or None (messages shown)."""
+        ok, out = True, []
+        for what, w, m, lo in (("population", self.w_particles, self.w_pop_msg, 4),
+                               ("iterations", self.w_iterations, self.w_it_msg, 1),
+                               ("seed", self.w_seed, self.w_seed_msg, 0)):
+            try:
+                out.append(_parse_count(what, w.value, lo))
+                self._msg(m, "")
+            except ValueError as e:
+                self._msg(m, str(e))
+                ok = False
+        return tuple(out) if ok else None
+
+    def _validate(self) -> None:
+        self._read()
+        self._update_estimate()
+
+    def _measure_rate(self) -> None:
+        try:
+            self.rate = measured_rate(self.w_prop.value)
+        except Exception:  # pragma: no cover - the estimate is a convenience
+            log.exception("measuring the evaluation rate failed")
+        self._update_estimate()
+
+    def _update_estimate(self) -> None:
+        vals = self._read()
+        if vals is None:
+            self.w_estimate.content = "*fix the entries above to see the duration*"
+            return
+        pop, its, _ = vals
+        if self.rate is None:
+            self.w_estimate.content = f"{pop * (its + 1):,} evaluations; *measuring this machine's speed ...*"
+            return
+        s = estimate_seconds(pop, its, self.rate)
+        self.w_estimate.content = (f"**estimated {_fmt_duration(s)}**: {pop * (its + 1):,} evaluations at "
+                                   f"{self.rate:,.0f} designs/s (measured here)")
 
     # ------------------------------------------------------------------ sessions list
-    def _session_names(self) -> tuple[str, ...]:
-        return tuple(r["name"] for r in list_sessions(self.sessions_dir) if r["status"] not in ("corrupt", "no-json"))
+    def _rows(self) -> list[dict]:
+        return [r for r in list_sessions(self.sessions_dir) if r["status"] not in ("corrupt", "no-json")]
 
     def refresh_sessions(self) -> None:
-        names = self._session_names() or ("(none)",)
+        rows = self._rows()
+        names = tuple(r["name"] for r in rows) or ("(none)",)
         self.w_sessions.options = names
         self.w_sessions.value = names[0]
+        lines = ["| session | status | algorithm | λ | feasible | iterations |", "|---|---|---|---|---|---|"]
+        for r in rows[:12]:
+            lam = f"{r['best_lambda']:.4f}" if isinstance(r["best_lambda"], (int, float)) else "-"
+            feas = "-" if r["best_feasible"] is None else ("yes" if r["best_feasible"] else "no")
+            its = f"{r['iterations_done']}/{r['iterations_target']}" if r["iterations_target"] else str(
+                r["iterations_done"] if r["iterations_done"] is not None else "-")
+            lines.append(f"| {r['name']}{' (example)' if r['example'] else ''} | {r['status']} | "
+                         f"{r['algorithm'] or '-'} | {lam} | {feas} | {its} |")
+        self.w_sessions_table.content = "\n".join(lines) if rows else "*no saved sessions yet*"
 
-    def load_selected(self) -> None:
+    def _selected_design(self) -> tuple[str, Design] | None:
         name = self.w_sessions.value
         try:
-            d = best_design(name, self.sessions_dir)
+            return name, best_design(name, self.sessions_dir)
         except ValueError as e:
             self.w_sess_msg.content = f"**cannot load:** {html.escape(str(e))}"
-            return
-        self.api.show_design(d, label=f"session {name}")
-        self.w_sess_msg.content = f"loaded the best design of `{name}`"
+            return None
 
-    # ------------------------------------------------------------------ run
+    def load_selected(self) -> None:
+        got = self._selected_design()
+        if got is None:
+            return
+        name, d = got
+        self.api.show_design(d, label=f"session {name}")
+        self.w_sess_msg.content = f"loaded the best design of `{name}` (Undo brings yours back)"
+
+    def compare_selected(self) -> None:
+        got = self._selected_design()
+        if got is None:
+            return
+        name, d = got
+        self.api.set_best_design(d, label=f"best of session {name}")
+        pin = getattr(self.api, "pin_best", None)
+        if pin is not None:
+            pin()
+        self.w_sess_msg.content = f"`{name}`'s best is design A in Plots > Compare"
+
+    # ------------------------------------------------------------------ runs
     @property
     def running(self) -> bool:
         return self.thread is not None and self.thread.is_alive()
 
-    def start(self) -> None:
+    def _show_link(self) -> None:
+        if self.live is not None and self.live.url:
+            self.w_link.content = (f'<a href="{html.escape(self.live.url)}" target="_blank" rel="noopener">'
+                                   f'open the live rerun viewer</a> <span style="color:#868e96">(one viewer for '
+                                   f'every run: each run is a new recording in it)</span>')
+
+    def start(self) -> bool:
+        """Start a run with the entries; False (and messages) when an entry is bad."""
         with self._lock:
             if self.running:
-                return
+                return False
+            vals = self._read()
+            if vals is None:
+                self.w_status.content = "**not started:** fix the entries marked in red"
+                return False
+            pop, its, seed = vals
             try:
-                particles, iterations, seed = int(self.w_particles.value), int(self.w_iterations.value), int(self.w_seed.value)
-                options = default_options(particles)
-            except (ValueError, TypeError) as e:
-                self.w_status.content = f"**error:** {html.escape(str(e))}"
-                return
+                options = default_options(pop, self.algorithm)
+            except ValueError as e:
+                self.w_status.content = f"**not started:** {html.escape(str(e))}"
+                return False
             prop = self.w_prop.value
-            self.stop_event = threading.Event()
-            self.result, self.error, self.iteration = None, None, 0
-            self.w_progress.value = 0.0
-            self.w_start.disabled, self.w_stop.disabled = True, False
-            self.w_status.content = f"starting {prop}, N = {particles}, {iterations} iterations, seed {seed} ..."
-            self.thread = threading.Thread(target=self._run, args=(prop, options, iterations, seed),
-                                           name="optimise-panel", daemon=True)
+            self._begin(f"starting {self.algorithm} on {prop}: population {pop}, {its} iterations, seed {seed} ...")
+            self.thread = threading.Thread(target=self._run, args=(prop, options, its, seed), name="optimise-panel",
+                                           daemon=True)
             self.thread.start()
+            return True
+
+    def resume_selected(self, iterations: int | None = None) -> bool:
+        """Resume the selected (stopped, interrupted or failed) session into a new one."""
+        name = self.w_sessions.value
+        with self._lock:
+            if self.running:
+                return False
+            try:
+                d = load_session(name, self.sessions_dir)
+            except ValueError as e:
+                self.w_sess_msg.content = f"**cannot resume:** {html.escape(str(e))}"
+                return False
+            self._begin(f"resuming `{name}` ({d.get('iterations_done')}/{d.get('iterations_target')} iterations) ...")
+            self.thread = threading.Thread(target=self._run_resume, args=(name, iterations), name="optimise-resume",
+                                           daemon=True)
+            self.thread.start()
+            return True
+
+    def _begin(self, text: str) -> None:
+        self.stop_event = threading.Event()
+        self.result, self.error, self.iteration = None, None, 0
+        self.w_progress.value = 0.0
+        self.w_start.disabled, self.w_stop.disabled = True, False
+        self.w_status.content = html.escape(text)
+        if self.live_viewer and self._viewer is not None and (self.live is None or not self.live.running):
+            try:
+                self.live = self._viewer()
+            except Exception as e:
+                log.warning("no live rerun viewer: %s", e)
+        self._show_link()
 
     def stop(self) -> None:
         self.stop_event.set()
@@ -121,75 +336,105 @@ class OptimisePanel:
             t.join(timeout)
         return not self.running
 
-    def _ensure_live(self) -> LiveViewer | None:
-        if not self.live_viewer:
-            return None
-        if self.live is not None and self.live.running:
-            self.live.stop()  # one live server per run: the next run is a new recording
-        self.live = LiveViewer("web")
-        return self.live
-
-    def _progress(self, iterations: int):
+    def _progress(self, iterations: int, propellant: str):
         t0 = time.perf_counter()
+        last = {"t": -1e9, "cost": float("inf")}
 
         def cb(st):
             self.iteration = int(st.iteration)
-            frac = 1.0 if iterations == 0 else min(1.0, st.iteration / iterations)
-            self.w_progress.value = 100.0 * frac
-            lam = st.best_info.get("lambda")
-            lam_s = f"{lam:.4f}" if isinstance(lam, float) else "-"
-            feas = "feasible" if st.best_info.get("feasible") else "not feasible"
-            self.w_status.content = (f"iteration **{st.iteration}/{iterations}**, best lambda **{lam_s}** ({feas}), "
-                                     f"cost {st.best_cost:.4g}, {time.perf_counter() - t0:.1f} s")
+            now = time.perf_counter()
+            final = st.iteration >= iterations
+            improved = float(st.best_cost) < last["cost"]
+            if not (final or now - last["t"] >= STATUS_EVERY_S):
+                return None
+            last["t"] = now
+            bi = st.best_info
+            lam = bi.get("lambda")
+            lam_s = f"{lam:.4f}" if isinstance(lam, (float, int)) else "-"
+            feas = "feasible" if bi.get("feasible") else "not feasible"
+            errs = []
+            for k, u in (("dh", "m"), ("dv", "m/s")):
+                if isinstance(bi.get(k), (float, int)):
+                    errs.append(f"{k} {bi[k]:.3g} {u}")
+            text = (f"iteration **{st.iteration}/{iterations}**, best λ **{lam_s}** ({feas}), cost {st.best_cost:.4g}"
+                    + (f", {', '.join(errs)}" if errs else "") + f", {now - t0:.1f} s")
+            # the status and the offered best come from this same state
+            self.w_progress.value = 100.0 * (1.0 if iterations == 0 else min(1.0, st.iteration / iterations))
+            self.w_status.content = text
+            if improved:
+                last["cost"] = float(st.best_cost)
+                try:
+                    self.api.set_best_design(Design.from_array(np.asarray(st.best_x, float), propellant),
+                                             label="optimiser best (running)",
+                                             info=f"λ {lam_s} ({feas}) at iteration {st.iteration}")
+                except Exception:  # the explorer tab may have closed: the run goes on
+                    log.exception("offering the best design failed")
             return None
         return cb
 
-    def _on_best(self, design, ev, st) -> None:
-        lam = float(ev.lam[0])
-        info = f"lambda {lam:.4f} at iteration {st.iteration}"
+    def _finish(self, d: dict, rec) -> None:
+        self.result, self.recorder = d, rec
+        lam = d.get("best_lambda")
+        feas = "feasible" if d.get("best_feasible") else "not feasible"
+        lam_s = f"{lam:.4f}" if isinstance(lam, (float, int)) else "-"
+        alg = (d.get("settings") or {}).get("algorithm", "?")
+        self.w_status.content = (f"**{d['status']}** after {d['iterations_done']} iterations: best λ {lam_s} "
+                                 f"({feas}); session `{rec.name}`. **Apply** or **Compare** it above; your design "
+                                 f"is unchanged.")
+        if d.get("design"):
+            self.api.set_best_design(Design.from_dict(d["design"]), label="optimiser best",
+                                     info=f"λ {lam_s} ({feas}), {alg}, session {rec.name}")
+        if d["status"] == "finished":
+            self.w_progress.value = 100.0
+
+    def _end(self) -> None:
+        self.w_start.disabled, self.w_stop.disabled = False, True
         try:
-            self.api.set_best_design(design, label="optimiser best", info=info)
-            if self.follow_best:
-                self.api.show_design(design, label=f"optimiser best (it. {st.iteration})")
-        except Exception:  # the explorer tab may have closed: the run goes on
-            log.exception("showing the best design failed")
+            self.refresh_sessions()
+        except Exception:
+            log.exception("refreshing the sessions list failed")
+
+    def _fail(self, e: Exception) -> None:
+        log.exception("optimisation failed")
+        self.error = f"{type(e).__name__}: {e}"
+        self.w_status.content = f"**failed:** {html.escape(self.error)}"
 
     def _run(self, prop, options, iterations, seed) -> None:
         try:
-            live = self._ensure_live()
-            if live is not None:
-                self.w_link.content = (f'<a href="{html.escape(live.url)}" target="_blank" rel="noopener">'
-                                       f'open the live rerun viewer</a>')
-            # the tab's mission (its Mission panel): the run, its session and its rerun ring
-            mission = getattr(self.api, "mission", None)
             d, rec = run_session(prop, iterations=iterations, seed=seed, options=options,
-                                 **({"mission": mission} if mission is not None else {}),
-                                 sessions_dir=self.sessions_dir, live=live, stop=self.stop_event,
-                                 on_best=self._on_best, callbacks=[self._progress(iterations)])
-            self.result, self.recorder = d, rec
-            lam = d.get("best_lambda")
-            self.w_status.content = (f"**{d['status']}** after {d['iterations_done']} iterations: best lambda "
-                                     f"{lam:.4f} ({'feasible' if d.get('best_feasible') else 'not feasible'}); "
-                                     f"session `{rec.name}`")
-            if d["status"] == "finished":
-                self.w_progress.value = 100.0
+                                 sessions_dir=self.sessions_dir, live=self.live if self.live_viewer else None,
+                                 stop=self.stop_event, mission=getattr(self.api, "mission", None) or _default_mission(),
+                                 callbacks=[self._progress(iterations, prop)])
+            self._finish(d, rec)
         except Exception as e:
-            log.exception("optimisation failed")
-            self.error = f"{type(e).__name__}: {e}"
-            self.w_status.content = f"**failed:** {html.escape(self.error)}"
+            self._fail(e)
         finally:
-            self.w_start.disabled, self.w_stop.disabled = False, True
-            try:
-                self.refresh_sessions()
-            except Exception:
-                log.exception("refreshing the sessions list failed")
+            self._end()
+
+    def _run_resume(self, name, iterations) -> None:
+        try:
+            old = load_session(name, self.sessions_dir)
+            total = int(iterations if iterations is not None else old.get("iterations_target") or 0)
+            d, rec = resume_session(name, iterations=iterations, sessions_dir=self.sessions_dir,
+                                    live=self.live if self.live_viewer else None, stop=self.stop_event,
+                                    mission=getattr(self.api, "mission", None) or _default_mission(),
+                                    callbacks=[self._progress(total, old["propellant"])])
+            self._finish(d, rec)
+        except Exception as e:
+            self._fail(e)
+        finally:
+            self._end()
 
     def close(self) -> None:
-        """Stop the run and the live server (call when the tab or the app closes)."""
+        """Stop the run (call when the tab or the app closes). The viewer is the app's."""
         self.stop_event.set()
         self.wait(60.0)
-        if self.live is not None:
-            self.live.stop()
+
+
+def _default_mission():
+    from model.mission import DEFAULT_MISSION
+
+    return DEFAULT_MISSION
 
 
 def add_optimise_panel(gui_or_client, session_api, **kw) -> OptimisePanel:
@@ -202,12 +447,21 @@ def add_optimise_panel(gui_or_client, session_api, **kw) -> OptimisePanel:
 
 
 def optimise_hook(session, **kw) -> OptimisePanel:
-    """``ExplorerApp.add_optimise_hook`` entry: one panel per explorer tab."""
+    """``ExplorerApp.add_optimise_hook`` entry: one panel per explorer tab, sharing the
+    app's one rerun viewer."""
+    kw.setdefault("viewer", session.app.ensure_viewer)
     panel = add_optimise_panel(session.gui, session, **kw)
     session.optimise_panel = panel
     return panel
 
 
-def install_optimise_panel(app, **kw) -> None:
-    """Give every (current and future) tab of an :class:`explorer.app.server.ExplorerApp` a panel."""
+def install_optimise_panel(app, start_viewer: bool = True, **kw) -> None:
+    """Give every (current and future) tab of an :class:`explorer.app.server.ExplorerApp`
+    a panel. ``start_viewer``: start the app's rerun viewer now (in this thread, which
+    should be the main one: the viewer lives as long as the thread that started it)."""
+    if start_viewer and kw.get("live_viewer", True):
+        try:
+            app.ensure_viewer()
+        except Exception as e:  # the explorer works without a live view
+            log.warning("no live rerun viewer: %s", e)
     app.add_optimise_hook(lambda s: optimise_hook(s, **kw))

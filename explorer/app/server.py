@@ -7,6 +7,7 @@ server never move each other's sliders.
 """
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from pathlib import Path
@@ -17,10 +18,13 @@ from model.mission import DEFAULT_MISSION, Mission
 from model.propellants import PROPELLANTS
 
 from ..paths import example_sessions_dir, outputs_dir, sessions_dir
+from .layout import CONTROL_WIDTH
 from .session import ExplorerSession
 from .state import saved_session_designs
 
 __all__ = ["ExplorerApp", "serve"]
+
+log = logging.getLogger("lunar_ascent.explorer")
 
 
 class ExplorerApp:
@@ -34,11 +38,13 @@ class ExplorerApp:
     sessions_dirs : folders of saved optimisation sessions (``<dir>/<run>/result.json``) offered as presets
         (default: the user's sessions and outputs folders and the shipped examples, :mod:`explorer.paths`).
     debounce_s : the worker waits this long after a change before evaluating [s].
+    restore_state : a tab that reconnects (a reload) gets its design and undo history
+        back from the browser, and a design link opens its design (:mod:`explorer.app.persist`).
     """
 
     def __init__(self, propellant: str = "lox-wax", design: Design | None = None, design_label: str = "",
                  host: str = "127.0.0.1", port: int = 8080, mission: Mission = DEFAULT_MISSION,
-                 sessions_dirs=None, sections: int = 48, debounce_s: float = 0.005):
+                 sessions_dirs=None, sections: int = 48, debounce_s: float = 0.005, restore_state: bool = True):
         import viser
 
         if propellant not in PROPELLANTS:
@@ -57,13 +63,15 @@ class ExplorerApp:
         self.debounce_s = float(debounce_s)
         self.optimise_hooks: list[Callable[[ExplorerSession], None]] = []
         self.sessions: dict[int, ExplorerSession] = {}
+        self.restore_state = restore_state
+        self.live = None  #: the explorer's one rerun viewer (:meth:`ensure_viewer`), reused by every run
         self._lock = threading.Lock()
         self.server = viser.ViserServer(host=host, port=port, label="lunar-ascent explorer", verbose=False)
         self.host = host
         self.server.scene.set_up_direction("+z")
         self.server.initial_camera.position = (4.5, -5.5, 3.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 1.6)
-        self.server.gui.configure_theme(control_width="large")
+        self.server.gui.configure_theme(control_width=CONTROL_WIDTH, show_share_button=False)
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
 
@@ -93,6 +101,11 @@ class ExplorerApp:
         s = self.create_session(client.gui, client.scene, client)
         with self._lock:
             self.sessions[client.client_id] = s
+        if self.restore_state:
+            try:
+                s.restore_from_browser()
+            except Exception as e:  # a page without storage still works, just without restore
+                log.warning("could not restore the tab's state: %s", e)
 
     def _on_disconnect(self, client):
         with self._lock:
@@ -116,20 +129,39 @@ class ExplorerApp:
         for s in sessions:
             s.set_best_design(design, label=label, info=info)
 
+    def ensure_viewer(self):
+        """The explorer's rerun web viewer, started on first use and then reused: every
+        optimisation run is a new recording in it, so its link stays the same. Call it
+        from a long-lived thread (the viewer dies with the thread that started it)."""
+        from ..recording.viewer import LiveViewer
+
+        with self._lock:
+            if self.live is None or not self.live.running:
+                self.live = LiveViewer("web")
+            return self.live
+
     def stop(self) -> None:
         with self._lock:
             sessions = list(self.sessions.values())
             self.sessions.clear()
         for s in sessions:
             s.close()
+        if self.live is not None:
+            self.live.stop()
         self.server.stop()
 
 
 def serve(app: ExplorerApp, print_fn=print) -> None:
-    """Print the URL and serve until interrupted."""
-    print_fn(f"lunar-ascent explorer: open {app.url}  (Ctrl+C to stop)")
+    """Print the URL and serve until interrupted: Ctrl+C, SIGTERM or SIGHUP all stop the
+    app and its child servers (the rerun viewer)."""
+    from ..recording.viewer import stop_on_signals
+
+    print_fn(f"lunar-ascent explorer: open {app.url}  (Ctrl+C to stop)", flush=True)
     try:
-        while True:
-            time.sleep(1.0)
+        with stop_on_signals():
+            while True:
+                time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
     finally:
         app.stop()

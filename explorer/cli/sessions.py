@@ -23,8 +23,9 @@ def add_parser(sub) -> None:
                        description="Serve a session recording (sessions/<name>.rrd) in rerun's web viewer on "
                                    "127.0.0.1 and print its URL (or open the native viewer with --native). "
                                    "Runs until Ctrl-C.")
-    p.add_argument("path", metavar="PATH",
-                   help="sessions/<name>.rrd, or just <name> (also a shipped example, see `lunar-ascent sessions`)")
+    p.add_argument("path", metavar="PATH", nargs="+",
+                   help="sessions/<name>.rrd, or just <name> (also a shipped example, see `lunar-ascent sessions`); "
+                        "several open in one viewer, to compare runs")
     p.add_argument("--native", action="store_true", help="open rerun's native viewer instead of the web viewer")
     p.add_argument("--port", type=int, default=None, metavar="P", help="gRPC port (default: a free one)")
     p.add_argument("--web-port", type=int, default=None, metavar="W", help="web-viewer port (default: a free one)")
@@ -42,29 +43,35 @@ def add_parser(sub) -> None:
 
 
 def run_replay(args, wait: bool = True) -> int:
-    from ..recording.viewer import LiveViewer
+    from ..recording.viewer import LiveViewer, stop_on_signals
 
-    path = resolve_recording(args.path, args.sessions_dir)  # ValueError: clear message, exit code 2
-    if not has_footer(path):
-        print(f"note: {path.name} has no rerun footer (the run was cut); the viewer reads it by a full scan",
-              file=sys.stderr)
-    viewer = LiveViewer("native" if args.native else "web", grpc_port=args.port, web_port=args.web_port,
-                        paths=[path])
-    mission = _session_mission(path)
-    if mission:
-        print(f"mission: {mission}", flush=True)
-    try:
-        if viewer.url:
-            print(f"replaying {path.name}: open {viewer.url}", flush=True)
-        else:
-            print(f"replaying {path.name} in the native viewer", flush=True)
-        print("press Ctrl-C to stop", file=sys.stderr, flush=True)
-        while wait and viewer.running:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        viewer.stop()
+    given = args.path if isinstance(args.path, (list, tuple)) else [args.path]
+    paths = [resolve_recording(p, args.sessions_dir) for p in given]  # ValueError: clear message, exit code 2
+    for path in paths:
+        if not has_footer(path):
+            print(f"note: {path.name} has no rerun footer (the run was cut); the viewer reads it by a full scan",
+                  file=sys.stderr)
+    names = ", ".join(p.name for p in paths)
+    for path in paths:
+        mission = _session_mission(path)
+        if mission:
+            print(f"mission{f' of {path.name}' if len(paths) > 1 else ''}: {mission}", flush=True)
+    # Ctrl-C, SIGTERM and SIGHUP all end here and stop the rerun server (its child)
+    with stop_on_signals():
+        viewer = LiveViewer("native" if args.native else "web", grpc_port=args.port, web_port=args.web_port,
+                            paths=paths)
+        try:
+            if viewer.url:
+                print(f"replaying {names}: open {viewer.url}", flush=True)
+            else:
+                print(f"replaying {names} in the native viewer", flush=True)
+            print("press Ctrl-C to stop", file=sys.stderr, flush=True)
+            while wait and viewer.running:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            viewer.stop()
     return 0
 
 

@@ -121,8 +121,9 @@ def session_status(d: dict) -> str:
 def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
     """One dict per session in the folder (newest first): name, status (``interrupted``
     for a ``running`` session whose process is gone, ``corrupt`` / ``no-json`` for broken
-    ones), best_lambda, best_feasible, date (UTC ISO), iterations_done, recording (Path or
-    None), message, example (a shipped example session), folder. With ``examples``, the
+    ones), best_lambda, best_feasible, date (UTC ISO), iterations_done, iterations_target,
+    algorithm (from the settings; PSOGA for sessions older than the setting), recording
+    (Path or None), message, example (a shipped example session), folder. With ``examples``, the
     shipped example sessions are listed too (after a session of the same name in the folder)."""
     found: dict[str, tuple[Path, bool]] = {}
     for folder, examples_here in _folders(sessions_dir)[: None if examples else 1]:
@@ -136,7 +137,8 @@ def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
     for name, (folder, example) in found.items():
         rrd = folder / f"{name}.rrd"
         row = dict(name=name, status="no-json", best_lambda=None, best_feasible=None, date=None,
-                   iterations_done=None, propellant=None, seed=None, mission=None,
+                   iterations_done=None, iterations_target=None, algorithm=None, propellant=None, seed=None,
+                   mission=None,
                    recording=rrd if rrd.exists() else None, message="", example=example, folder=str(folder))
         m = _NAME_RE.match(name)
         if m:
@@ -149,6 +151,8 @@ def list_sessions(sessions_dir=None, examples: bool = True) -> list[dict]:
             else:
                 row.update(status=session_status(d), best_lambda=d.get("best_lambda"),
                            best_feasible=d.get("best_feasible"), iterations_done=d.get("iterations_done"),
+                           iterations_target=d.get("iterations_target"),
+                           algorithm=(d.get("settings") or {}).get("algorithm", "psoga"),
                            propellant=d.get("propellant"), seed=d.get("seed"),
                            date=d.get("created_utc") or row["date"], message=d.get("error") or "",
                            mission=mission_label((d.get("settings") or {}).get("mission")))

@@ -3,16 +3,54 @@
 from __future__ import annotations
 
 import atexit
+import contextlib
+import ctypes
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import threading
 import time
 import urllib.parse
 from pathlib import Path
 from typing import Sequence
 
-__all__ = ["LiveViewer", "free_port", "rerun_binary", "viewer_url"]
+__all__ = ["LiveViewer", "free_port", "rerun_binary", "stop_on_signals", "viewer_url"]
+
+#: signals after which a serving command stops (and stops its child servers)
+STOP_SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+@contextlib.contextmanager
+def stop_on_signals(signals=STOP_SIGNALS):
+    """Inside the block, SIGTERM and SIGHUP raise KeyboardInterrupt in the main thread,
+    so a serving command unwinds as on Ctrl-C: its ``finally`` blocks stop the child
+    servers. (Python's default for SIGTERM is to die at once, leaving them behind.)
+    Outside the main thread the block changes nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """In the child: ask Linux to SIGKILL it when the thread that started it ends (a
+    killed parent included). rerun ignores SIGTERM while serving, so SIGKILL."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -89,7 +127,10 @@ class LiveViewer:
         env.setdefault("CI", "1")  # rerun's analytics pipeline is off when CI is set (re_analytics)
         out = subprocess.DEVNULL if quiet else None
         self.cmd = cmd
-        self.proc = subprocess.Popen(cmd, stdout=out, stderr=out, stdin=subprocess.DEVNULL, env=env)
+        # on Linux the child dies with the thread that starts it (even after a SIGKILL of
+        # this process), so start viewers from a long-lived thread (the main thread)
+        pre = _die_with_parent if os.name == "posix" and os.uname().sysname == "Linux" else None
+        self.proc = subprocess.Popen(cmd, stdout=out, stderr=out, stdin=subprocess.DEVNULL, env=env, preexec_fn=pre)
         atexit.register(self.stop)  # never leave a server behind when the process exits
         try:
             _wait_port(host, self.grpc_port, startup_timeout, self.proc)
