@@ -323,20 +323,20 @@ def test_report_and_csv_downloads(session):
 
 def test_design_link_and_tab_state_round_trip(session):
     d = session.design
-    frag = persist.design_fragment(d)
-    assert frag.startswith("propellant=lox-wax&") and persist.design_from_fragment("#" + frag) == d
-    assert persist.design_from_fragment("") is None
+    frag = persist.design_query(d)
+    assert frag.startswith("propellant=lox-wax&") and persist.design_from_query("#" + frag) == d
+    assert persist.design_from_query("") is None
     with pytest.raises(ValueError, match="t_co"):
-        persist.design_from_fragment(frag.replace("t_co=", "tco="))
-    assert session.link().endswith("/#" + frag)
+        persist.design_from_query(frag.replace("t_co=", "tco="))
+    assert session.link().endswith("/?" + frag)
     session.w_sliders["h_LO"].value = 111.0
     session.undo()
     saved = json.dumps(session.state.to_dict())
-    st, note = persist.restore(saved, "#" + persist.design_fragment(session.design))
+    st, note = persist.restore(saved, "#" + persist.design_query(session.design))
     assert st.design == session.design and st.label == session.design_label and "restored" in note
     assert st.redo() and st.design.h_LO == 111.0 and st.undo() and st.design == session.design
     other = d.replace(t_co=3000.0)
-    st, note = persist.restore(saved, "#" + persist.design_fragment(other))  # a link pasted into the tab
+    st, note = persist.restore(saved, "#" + persist.design_query(other))  # a link pasted into the tab
     assert st.design == other and st.label == "from link" and "link" in note
     assert st.undo() and st.design == session.design
     st, note = persist.restore("{broken", "")

@@ -1,15 +1,16 @@
 """A tab's design survives a reload, and a link reopens it.
 
-* **The link**: the page's address carries the design after ``#``
-  (``http://127.0.0.1:8080/#propellant=lox-wax&L_g=0.9469&...``, every variable at full
-  precision; :func:`design_fragment` / :func:`design_from_fragment`). The explorer keeps
+* **The link**: the page's address carries the design in its query
+  (``http://127.0.0.1:8080/?propellant=lox-wax&L_g=0.9469&...``, every variable at full
+  precision; :func:`design_query` / :func:`design_from_query`). The explorer keeps
   the address bar up to date, so copying it (or *Copy link*) gives a link that opens
-  the same design on any explorer.
+  the same design on any explorer. (Not after ``#``: viser's page derives its websocket
+  address from the page's, and a fragment makes that address invalid.)
 * **The tab's state** (design, label, undo and redo steps;
   :meth:`explorer.app.state.DesignState.to_dict`) is kept in the browser's local
   storage under the tab's own id, which lives in the tab's session storage (a reload
   keeps it, a new tab gets a new one). On connect, :func:`handshake` asks the page for
-  its tab id and address fragment; :func:`restore` then prefers the saved state, or the
+  its tab id and address query; :func:`restore` then prefers the saved state, or the
   design in the address when it differs from the saved one (a pasted link).
 
 The browser talks to the server only through viser's local-storage messages and one
@@ -29,23 +30,23 @@ from .state import DesignState, clip_to_bounds
 
 log = logging.getLogger("lunar_ascent.explorer")
 
-__all__ = ["STATE_KEY", "design_fragment", "design_from_fragment", "handshake", "restore", "save", "show_link"]
+__all__ = ["STATE_KEY", "design_query", "design_from_query", "handshake", "restore", "save", "show_link"]
 
 #: local-storage key of a tab's state: STATE_KEY + tab id
 STATE_KEY = "lunar-ascent-state-"
 _TAB_KEY = "lunar-ascent-tab"
 
 
-def design_fragment(design: Design) -> str:
-    """The address fragment (after ``#``) of ``design``: ``propellant=...&L_g=...``."""
+def design_query(design: Design) -> str:
+    """The address query (after ``?``) of ``design``: ``propellant=...&L_g=...``."""
     return urllib.parse.urlencode([("propellant", design.propellant)]
                                   + [(n, repr(float(getattr(design, n)))) for n in DESIGN_SPACE.names])
 
 
-def design_from_fragment(fragment: str) -> Design | None:
-    """The design in an address fragment (None when the fragment holds none); ValueError
-    names a missing or bad variable."""
-    frag = fragment[1:] if fragment.startswith("#") else fragment
+def design_from_query(query: str) -> Design | None:
+    """The design in an address query (None when it holds none; other parameters are
+    ignored); ValueError names a missing or bad variable."""
+    frag = query[1:] if query[:1] in ("#", "?") else query
     if not frag:
         return None
     q = dict(urllib.parse.parse_qsl(frag, keep_blank_values=True))
@@ -63,9 +64,9 @@ def design_from_fragment(fragment: str) -> Design | None:
     return clip_to_bounds(Design.from_dict(d))
 
 
-def handshake(client, timeout: float = 5.0) -> dict:
+def handshake(client, timeout: float = 30.0) -> dict:
     """Ask the page for its tab id (made on first use, kept in the tab's session storage)
-    and its address fragment: ``{"tab": str, "hash": str}``.
+    and its address query: ``{"tab": str, "hash": str}`` (``hash``: ``location.search``).
 
     The page writes the answer into local storage under a one-off key the server then
     reads with viser's ``local_storage.get_item``. The script finds viser's key prefix
@@ -84,7 +85,7 @@ def handshake(client, timeout: float = 5.0) -> dict:
     var id = sessionStorage.getItem(%s);
     if (!id) { id = (self.crypto && crypto.randomUUID) ? crypto.randomUUID() : String(Math.random()).slice(2);
                sessionStorage.setItem(%s, id); }
-    out = {tab: id, hash: window.location.hash || ""};
+    out = {tab: id, hash: window.location.search || ""};
   } catch (e) { out = {error: String(e)}; }
   localStorage.setItem(prefix + answer, JSON.stringify(out));
   localStorage.removeItem(prefix + probe);
@@ -97,10 +98,10 @@ def handshake(client, timeout: float = 5.0) -> dict:
     return out
 
 
-def restore(saved: str | None, fragment: str) -> tuple[DesignState | None, str]:
+def restore(saved: str | None, query: str) -> tuple[DesignState | None, str]:
     """The state to open a tab on: (state or None for the default, what happened).
 
-    ``saved``: the tab's stored state (JSON or None); ``fragment``: the address fragment.
+    ``saved``: the tab's stored state (JSON or None); ``query``: the address query.
     A stored state whose design the address repeats is restored whole (undo and redo
     included); a different design in the address (a link pasted into the tab) opens on
     top of it as a new undo step; either alone is used; unreadable data is ignored."""
@@ -114,7 +115,7 @@ def restore(saved: str | None, fragment: str) -> tuple[DesignState | None, str]:
             log.warning("ignoring a stored explorer state: %s", e)
             note = f"the stored design could not be read ({e}); opened the default"
     try:
-        linked = design_from_fragment(fragment)
+        linked = design_from_query(query)
     except ValueError as e:
         return st, f"the link's design could not be read: {e}"
     if linked is not None and (st is None or linked != st.design):
@@ -127,12 +128,17 @@ def restore(saved: str | None, fragment: str) -> tuple[DesignState | None, str]:
 
 
 def save(client, tab: str | None, state: DesignState) -> None:
-    """Store ``state`` for the tab and put its design in the address bar."""
+    """Store ``state`` for the tab and put its design in the address bar (other query
+    parameters of the page, e.g. viser's, are kept)."""
     if client is None or tab is None:
         return
     client.local_storage.set_item(STATE_KEY + tab, json.dumps(state.to_dict()))
-    frag = design_fragment(state.design)
-    run_js(client, "history.replaceState(history.state, '', '#' + %s);" % json.dumps(frag))
+    frag = design_query(state.design)
+    run_js(client, """(function () {
+  var q = new URLSearchParams(window.location.search), d = new URLSearchParams(%s);
+  d.forEach(function (v, k) { q.set(k, v); });
+  history.replaceState(history.state, "", window.location.pathname + "?" + q.toString());
+})();""" % json.dumps(frag))
 
 
 def show_link(client, link: str) -> None:

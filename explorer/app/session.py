@@ -663,7 +663,7 @@ class ExplorerSession:
     # ------------------------------------------------------------------ files, links
     def link(self) -> str:
         """A link that opens this design (the explorer's address + the design fragment)."""
-        return f"{self.app.url}/#{persist.design_fragment(self.design)}"
+        return f"{self.app.url}/?{persist.design_query(self.design)}"
 
     def copy_link(self) -> None:
         if self.client is not None:
@@ -719,19 +719,24 @@ class ExplorerSession:
         self.w_files_msg.content = f"downloaded {name} ({len(data):,} bytes)"
 
     # ------------------------------------------------------------------ browser state
-    def restore_from_browser(self, timeout: float = 5.0) -> str:
+    def restore_from_browser(self, timeout: float = 30.0) -> str:
         """Ask the page for its tab id and address; restore the stored state or the linked
-        design (:func:`explorer.app.persist.restore`). Returns what happened."""
+        design (:func:`explorer.app.persist.restore`), unless the user has already edited
+        (the answer waits behind the page's first load). Returns what happened."""
         if self.client is None:
             return ""
         hs = persist.handshake(self.client, timeout=timeout)
-        self.tab_id = hs.get("tab")
-        saved = self.client.local_storage.get_item(persist.STATE_KEY + self.tab_id, timeout=timeout) \
-            if self.tab_id else None
+        tab = hs.get("tab")
+        saved = self.client.local_storage.get_item(persist.STATE_KEY + tab, timeout=timeout) if tab else None
         st, note = persist.restore(saved, hs.get("hash", ""))
-        if st is not None:
-            with self.state.lock:
+        with self.state.lock:
+            untouched = not self.state.undo_stack and self.state.design == self.state.start
+            if st is not None and untouched:
                 self.state = st
+            elif st is not None:
+                note = "this tab was edited before its stored design arrived: kept the edits"
+            self.tab_id = tab
+        if st is not None and untouched:
             self._frame_next = True
             self._sync_widgets()
         self.restore_note = note
