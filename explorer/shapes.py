@@ -1,6 +1,12 @@
 """Scene geometry drawn by both the viser explorer and the rerun streaming, in metres in
 the trajectory's Moon-centred inertial frame (model/trajectory.py): z along the Moon's
-spin axis, the launch site on the +x axis at the mission's latitude."""
+spin axis, the launch site on the +x axis at the mission's latitude.
+
+**Altitude exaggeration** (both views): 100 km is 6 % of the Moon's radius and the
+shipped optima coast a few metres above the surface, so drawn to scale the ascent hugs
+the limb. Both draw every altitude ``k`` times higher, ``r_drawn = (R + k h) r_hat``
+(:func:`exaggerate`; the Moon and the downrange stay to scale), ``k`` =
+:data:`DEFAULT_EXAGGERATION`, and say so in their legend or view name."""
 from __future__ import annotations
 
 import math
@@ -9,7 +15,24 @@ import numpy as np
 
 from model.mission import Mission
 
-__all__ = ["launch_site", "target_orbit_ring"]
+__all__ = ["DEFAULT_EXAGGERATION", "exaggerate", "launch_site", "orbit_normal", "target_orbit_ring"]
+
+#: altitudes of the ascent views are drawn this many times higher (see the module docstring)
+DEFAULT_EXAGGERATION = 10.0
+
+
+def exaggerate(points_m: np.ndarray, mission: Mission, k: float = DEFAULT_EXAGGERATION) -> np.ndarray:
+    """(n, 3) points [m] with their altitude above the Moon times ``k`` (direction kept)."""
+    p = np.atleast_2d(np.asarray(points_m, float))
+    rn = np.linalg.norm(p, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(rn > 0, p / rn * (mission.R_moon + k * (rn - mission.R_moon)), p)
+
+
+def orbit_normal(mission: Mission) -> np.ndarray:
+    """Unit normal of the target orbit plane (of :func:`target_orbit_ring`)."""
+    inc = math.radians(mission.inclination_target_deg)
+    return np.array([0.0, -math.sin(inc), math.cos(inc)])
 
 
 def target_orbit_ring(mission: Mission, samples: int = 361) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -89,9 +90,14 @@ EXPECTED = {
     "/convergence/cost/best", "/convergence/cost/median", "/convergence/mean_cost", "/convergence/lambda/best",
     "/convergence/feasible_share/batch", "/convergence/errors/dh", "/convergence/errors/dv",
     "/convergence/errors/dtheta", "/particles/pso", "/particles/ga", "/particles/best", "/scene/moon",
-    "/scene/target_orbit", "/scene/best_arc", "/best/design", "/motor/thrust/curve", "/motor/of/curve",
-    "/motor/p_c/curve", "/motor/mass_flow/curve",
+    "/scene/target_orbit", "/scene/best_arc", "/scene/marks", "/best/design", "/motor/thrust", "/motor/of",
+    "/motor/p_c", "/motor/mass_flow/oxidiser", "/motor/mass_flow/fuel", "/convergence/cost/log10_best", "/run/status",
 }
+
+
+def column_rows(entities: dict, path: str, column: str) -> list:
+    """Every logged row of one component column of an entity, in file order."""
+    return [v for b in entities[path]["batches"] if column in b.schema.names for v in b.column(column).to_pylist()]
 
 
 def test_recording_reads_back_with_expected_entities_and_iterations(finished):
@@ -117,6 +123,30 @@ def test_recording_reads_back_with_expected_entities_and_iterations(finished):
     assert all(b1 <= b0 for b0, b1 in zip(best, best[1:]))
     assert best[-1] == pytest.approx(d["best_cost"], rel=1e-12)
     assert recording_ids(rec.rrd_path) == [d["recording_id"]]
+    # log10 of the best cost, which the layout plots
+    assert scalar_at(ents, "/convergence/cost/log10_best", 3) == pytest.approx(math.log10(best[-1]), rel=1e-12)
+    # the recording is named as its session; the end state is logged
+    assert rec.name in column_rows(ents, "/__properties", "RecordingInfo:name")[0]
+    status = column_rows(ents, "/run/status", "TextDocument:text")
+    assert status[-1][0].startswith(f"**finished** `{rec.name}`: 3 iterations")
+    # the motor bars are the model's thrust of the best design over burning time
+    ev = evaluate(Design.from_dict(d["design"]).to_array()[None, :], PROP)
+    b1, b2 = ev.motor.ballistics.burn1, ev.motor.ballistics.burn2
+    vals = column_rows(ents, "/motor/thrust", "BarChart:values")[-1][0]["buffer"]  # a tensor: shape + buffer
+    np.testing.assert_allclose(vals, np.concatenate([b1.thrust[0], b2.thrust[0]]) * 1e-3)
+    absc = np.asarray(column_rows(ents, "/motor/thrust", "BarChart:abscissa")[-1][0]["buffer"])
+    assert absc[0] == 0.0 and np.all(np.diff(absc) >= 0) and absc[-1] == pytest.approx(float(b1.duration[0] + b2.duration[0]))
+    # the arc's altitudes are exaggerated as the explorer's (explorer.shapes); three marks, no per-phase labels
+    from explorer.shapes import DEFAULT_EXAGGERATION
+    from model.mission import DEFAULT_MISSION
+
+    arc = column_rows(ents, "/scene/best_arc", "LineStrips3D:strips")[-1]
+    top = max(np.linalg.norm(np.asarray(p), axis=-1).max() for p in arc) * 1e3
+    ev_rec = evaluate(Design.from_dict(d["design"]).to_array()[None, :], PROP, record=True)
+    h_max = float(np.max(ev_rec.flight.history["altitude"]))
+    assert top == pytest.approx(DEFAULT_MISSION.R_moon + DEFAULT_EXAGGERATION * h_max, rel=1e-6)
+    labels = column_rows(ents, "/scene/marks", "Points3D:labels")[-1]
+    assert labels[0] == "launch" and labels[-1].startswith("end: h =") and len(labels) == 3
 
 
 def test_json_round_trips_into_the_evaluator(finished):

@@ -11,11 +11,10 @@ Scenes (z up in all):
   ring and phase colours are the ones rerun draws, :mod:`explorer.shapes`,
   :mod:`explorer.style`).
 
-**Altitude exaggeration.** 100 km is 6 % of the Moon's radius and the shipped optima
-coast a few metres above the surface: drawn to scale, the arc hugs the limb. The Moon
-view therefore draws every altitude (the arc, the marker, the target ring) ``k`` times
-higher, ``r_drawn = (R_moon + k h) r_hat``, the downrange to scale; ``k`` =
-:data:`DEFAULT_EXAGGERATION` by default, 1 for true scale, and the legend says which.
+**Altitude exaggeration** (:mod:`explorer.shapes`, shared with rerun): the Moon view
+draws every altitude (the arc, the marker, the target ring) ``k`` times higher, the
+downrange to scale; ``k`` = :data:`DEFAULT_EXAGGERATION` by default, 1 for true scale,
+and the legend says which.
 
 **Camera.** The default Moon camera is a *side view* of the ascent: it looks at the
 orbit plane from its normal (for an equatorial orbit: from above the pole), the plane
@@ -36,7 +35,7 @@ import numpy as np
 
 from model.mission import Mission
 
-from ..shapes import target_orbit_ring
+from ..shapes import DEFAULT_EXAGGERATION, exaggerate as _exaggerate_m, orbit_normal, target_orbit_ring
 from ..style import phase_colors
 from .view import ViewData
 
@@ -50,8 +49,7 @@ COMPARE_SPACING_M = 1.5
 #: points of the target orbit ring
 RING_POINTS = 257
 #: altitude scale factors offered in the Moon view, and the default
-EXAGGERATIONS = (1.0, 5.0, 10.0, 25.0)
-DEFAULT_EXAGGERATION = 10.0
+EXAGGERATIONS = (1.0, 5.0, DEFAULT_EXAGGERATION, 25.0)
 #: the rocket view is seen from this azimuth [deg]: into the cut-away quadrant (x > 0, y < 0)
 ROCKET_VIEW_AZIMUTH_DEG = -45.0
 #: re-frame the rocket when its length changes by more than this fraction
@@ -67,19 +65,9 @@ WHOLE_VIEW, LAUNCH_VIEW, OBLIQUE_VIEW = CAMERA_PRESETS
 _FOV = math.radians(75.0)
 
 
-def orbit_normal(mission: Mission) -> np.ndarray:
-    """Unit normal of the target orbit plane (the ring of :func:`explorer.shapes.target_orbit_ring`)."""
-    inc = math.radians(mission.inclination_target_deg)
-    return np.array([0.0, -math.sin(inc), math.cos(inc)])
-
-
 def exaggerate(points_m: np.ndarray, mission: Mission, k: float) -> np.ndarray:
     """Moon-view scene coordinates of points [m]: altitude times ``k``, direction kept."""
-    p = np.atleast_2d(np.asarray(points_m, float))
-    rn = np.linalg.norm(p, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scaled = np.where(rn > 0, p / rn * (mission.R_moon + k * (rn - mission.R_moon)), p)
-    return scaled / MOON_UNIT_M
+    return _exaggerate_m(points_m, mission, k) / MOON_UNIT_M
 
 
 class SceneView:

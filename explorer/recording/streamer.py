@@ -6,7 +6,8 @@ optimize --rerun/--spawn`` and by the explorer's "Optimise" panel.
 fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequence timeline
 ``iteration`` plus the wall-clock timeline ``wall_time``:
 
-* ``convergence/*`` scalars: best cost, best lambda (payload ratio), mean and median cost
+* ``convergence/*`` scalars: best cost (and its log10, which the default layout plots:
+  the cost falls by decades), best lambda (payload ratio), mean and median cost
   of the batch, feasible share of the batch, evaluations, and the best design's terminal
   errors relative to the mission tolerances as ``log10(dh/tol_h)``, ``log10(dv/tol_v)``,
   ``log10(dtheta/tol_theta)`` (<= 0 means inside; the errors span decades);
@@ -15,19 +16,23 @@ fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequ
   (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost) (the first: viridis, larger
   points; the second: magma, smaller points) and ``particles/best``;
 * only when the best design improved: that design is re-evaluated once with
-  ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase)
+  ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase,
+  altitudes exaggerated as the explorer's Moon view, :func:`explorer.shapes.exaggerate`)
   around the Moon (``scene/moon``) and the target orbit ring (``scene/target_orbit``) is
-  logged, with its motor histories (``motor/*``) and a markdown table of the design and
-  its Tables 5-7 (``best/design``, rows from :mod:`explorer.report_spec`). Phase names
-  and colours come from :mod:`explorer.style`, the target orbit ring from
-  :mod:`explorer.shapes` (the explorer draws the same ones).
+  logged with three labelled points far apart (launch, the lowest point after burn 1,
+  insertion: ``scene/marks``), its motor histories (``motor/*``) and a markdown table of
+  the design and its Tables 5-7 (``best/design``, rows from :mod:`explorer.report_spec`).
+  Phase names and colours come from :mod:`explorer.style`, the target orbit ring from
+  :mod:`explorer.shapes` (the explorer draws the same ones);
+* ``run/status``: running / finished / stopped / failed, with the iteration and the best.
 
-Motor histories (thrust, mass flows, O/F, chamber pressure) are drawn as 2-D line strips
-(``motor/<quantity>/curve``, x = burning time [s], y scaled to a fixed panel height, with
-text labels for the axis range) rather than as rerun time series: a time-series view plots
-against the *active* timeline, and the active one is ``iteration`` (the cost curve);
-strips logged on ``iteration`` instead follow the time cursor, so scrubbing back shows
-the motor of the best design at that iteration, next to its arc.
+Motor histories (thrust, mass flows, O/F, chamber pressure) are bar charts
+(``motor/<quantity>``: one bar per time step, abscissa = burning time [s], bars as wide
+as the step, burn 2 right after burn 1) shown in bar-chart views with real axes. They
+are not rerun time series: a time-series view plots against the *active* timeline, and
+the active one is ``iteration`` (the cost curve). Bar charts logged on ``iteration``
+follow the time cursor, so scrubbing back shows the motor of the best design at that
+iteration, next to its arc.
 
 Everything goes through one :class:`rerun.RecordingStream` per run with a fresh
 ``recording_id`` (two streams without explicit ids would merge). Sinks: an .rrd file
@@ -59,7 +64,7 @@ from model.evaluate import evaluate
 from model.mission import DEFAULT_MISSION, Mission
 
 from ..report_spec import TABLES, markdown_table
-from ..shapes import launch_site, target_orbit_ring
+from ..shapes import DEFAULT_EXAGGERATION, exaggerate, launch_site, target_orbit_ring
 from ..style import PHASES, colormap
 from .blueprint import DEFAULT_CLOUD_AXES, default_blueprint
 
@@ -69,14 +74,16 @@ __all__ = ["APP_ID", "RerunStreamer", "design_markdown"]
 APP_ID = "lunar-ascent-optimize"
 
 _KM = 1.0e-3  #: scene unit: km per m
-# motor history panels: (entity, label, unit, scale from SI, BurnHistory fields)
-_MOTOR_PANELS = (
-    ("thrust", "thrust", "kN", 1e-3, ("thrust",)),
-    ("mass_flow", "mdot ox (orange), fuel (blue)", "kg/s", 1.0, ("mdot_ox", "mdot_fu")),
-    ("of", "O/F", "-", 1.0, ("of",)),
-    ("p_c", "chamber pressure", "bar", 1e-5, ("p_c",)),
+# motor histories: (entity, scale from SI, BurnHistory field, colour); the views are in blueprint.MOTOR_VIEWS
+_MOTOR_SERIES = (
+    ("motor/thrust", 1e-3, "thrust", (230, 80, 60)),
+    ("motor/mass_flow/oxidiser", 1.0, "mdot_ox", (255, 170, 40)),
+    ("motor/mass_flow/fuel", 1.0, "mdot_fu", (90, 200, 255)),
+    ("motor/of", 1.0, "of", (200, 120, 255)),
+    ("motor/p_c", 1e-5, "p_c", (220, 150, 30)),
 )
-_PANEL_W, _PANEL_H, _PANEL_GAP = 100.0, 40.0, 22.0  # 2-D panel size in view units
+#: the optional parts are logged at least this often [s of wall time], whatever the budget
+MIN_REFRESH_S = 2.0
 
 
 # --------------------------------------------------------------------------------------
@@ -125,8 +132,10 @@ class RerunStreamer:
     overhead_budget : share of the optimiser's wall time the *optional* parts may use (the
         particle clouds and the best design's re-evaluation, arc, motor and markdown); when
         over budget they are deferred (the newest improvement is logged as soon as the
-        budget allows, and at :meth:`close`). The scalars are always logged. None = no limit.
-        The first improvement is always shown at once.
+        budget allows, at least every :data:`MIN_REFRESH_S` seconds, and at :meth:`close`).
+        The scalars, the best point of the cloud and the status are always logged. None =
+        no limit. The first improvement is always shown at once.
+    exaggeration : altitude factor of the ascent scene (:mod:`explorer.shapes`).
 
     Call :meth:`close` at the end (it finalises the file, writing rerun's footer); the
     object is also a context manager. Must be called from the thread that runs the
@@ -137,7 +146,7 @@ class RerunStreamer:
                  recording_id: str | None = None, cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES,
                  cloud_max_points: int = 5000, mission: Mission = DEFAULT_MISSION, on_best=None,
                  flush_every: int = 1, recording_name: str | None = None, app_id: str = APP_ID,
-                 overhead_budget: float | None = 0.05):
+                 overhead_budget: float | None = 0.05, exaggeration: float = DEFAULT_EXAGGERATION):
         from model.propellants import get_propellant
 
         get_propellant(propellant)  # ValueError names a bad propellant
@@ -154,6 +163,8 @@ class RerunStreamer:
         if overhead_budget is not None and not (0.0 < float(overhead_budget) and math.isfinite(overhead_budget)):
             raise ValueError(f"overhead_budget = {overhead_budget!r} is not allowed; need None or a number > 0")
         self.overhead_budget = overhead_budget
+        self.exaggeration = float(exaggeration)
+        self._last_optional = -math.inf  # monotonic time of the last optional logging
         self._pending_state = None  # newest improved state not logged yet (over budget)
         self.deferred = 0  # improvements or clouds skipped for the budget
         if path is None and grpc_url is None:
@@ -187,10 +198,12 @@ class RerunStreamer:
             sinks.append(rr.FileSink(str(self.path)))
         if grpc_url is not None:
             sinks.append(rr.GrpcSink(grpc_url))
-        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint(self.cloud_axes))
+        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint(self.cloud_axes, mission, self.exaggeration))
         if recording_name:
             self.rec.send_recording_name(recording_name)
+        self.recording_name = recording_name
         self._log_static()
+        self._log_run_status("running", "waiting for the first iteration")
         self.rec.flush()
 
     # ---------------------------------------------------------------- static scene
@@ -200,12 +213,12 @@ class RerunStreamer:
         rec.log("scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log("scene/moon", rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[[150, 150, 160]],
                                               fill_mode="solid"), static=True)
-        ring = target_orbit_ring(m) * _KM
+        ring = exaggerate(target_orbit_ring(m), m, self.exaggeration) * _KM
         rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=[1.5],
                                                       labels=[f"target orbit {m.orbit_label()}"]),
                 static=True)
         rec.log("scene/launch_site", rr.Points3D([launch_site(m) * _KM], radii=[8.0],
-                                                 colors=[[255, 60, 60]], labels=["launch site"]), static=True)
+                                                 colors=[[255, 60, 60]]), static=True)
         # particle space: unit cube with labelled axes
         rec.log("particles", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log("particles/box", rr.Boxes3D(centers=[[0.5, 0.5, 0.5]], half_sizes=[[0.5, 0.5, 0.5]],
@@ -216,6 +229,7 @@ class RerunStreamer:
         styles = {
             "convergence/cost/best": ("best cost", [255, 120, 40]),
             "convergence/cost/median": ("median cost of the batch", [120, 160, 255]),
+            "convergence/cost/log10_best": ("log10(best cost)", [255, 120, 40]),
             "convergence/lambda/best": ("best lambda", [80, 220, 120]),
             "convergence/feasible_share/batch": ("feasible share", [220, 200, 60]),
             "convergence/errors/dh": ("log10(dh / tol_h)", [255, 90, 90]),
@@ -240,14 +254,19 @@ class RerunStreamer:
             rec.set_time("iteration", sequence=int(st.iteration))
             rec.set_time("wall_time", timestamp=time.time())
             self._log_scalars(st)
+            self._log_best_point(st)
+            self._log_run_status("running", f"iteration {st.iteration}, best cost {st.best_cost:.5g}"
+                                 + (f", lambda {st.best_info['lambda']:.4f}" if "lambda" in st.best_info else ""))
             improved = st.best_cost < self.best_cost
             if improved:
                 self._pending_state = st
-            if self._within_budget(st) or self.iterations_logged == 0:
+            allowed = self._within_budget(st) or time.monotonic() - self._last_optional >= MIN_REFRESH_S
+            if allowed or self.iterations_logged == 0:
                 self._log_cloud(st)
+                self._last_optional = time.monotonic()
             else:
                 self.deferred += 1
-            if self._pending_state is not None and (self.best_iteration is None or self._within_budget(st)):
+            if self._pending_state is not None and (self.best_iteration is None or allowed):
                 self._log_best(self._pending_state)
                 self._pending_state = None
             self.iterations_logged += 1
@@ -263,6 +282,16 @@ class RerunStreamer:
 
     _pending_best = None
 
+    def _log_run_status(self, status: str, text: str) -> None:
+        name = f" `{self.recording_name}`" if self.recording_name else ""
+        self.rec.log("run/status", rr.TextDocument(f"**{status}**{name}: {text}", media_type=rr.MediaType.MARKDOWN))
+
+    def _log_best_point(self, st) -> None:
+        """The best point of the cloud, with its current cost (cheap: every iteration)."""
+        ub = (np.asarray(st.best_x) - self.lower) / (self.upper - self.lower)
+        self.rec.log("particles/best", rr.Points3D([ub[self._cloud_cols]], radii=0.02, colors=[[255, 40, 40]],
+                                                   labels=[f"best, cost {st.best_cost:.4g}"]))
+
     def _within_budget(self, st) -> bool:
         if self.overhead_budget is None:
             return True
@@ -272,6 +301,8 @@ class RerunStreamer:
     def _log_scalars(self, st) -> None:
         rec, m, bi = self.rec, self.mission, st.best_info
         rec.log("convergence/cost/best", rr.Scalars(float(st.best_cost)))
+        if float(st.best_cost) > 0 and math.isfinite(float(st.best_cost)):
+            rec.log("convergence/cost/log10_best", rr.Scalars(math.log10(float(st.best_cost))))
         rec.log("convergence/cost/median", rr.Scalars(float(st.median_cost)))
         rec.log("convergence/mean_cost", rr.Scalars(float(st.mean_cost)))
         rec.log("convergence/evaluations", rr.Scalars(float(st.evaluations)))
@@ -310,9 +341,6 @@ class RerunStreamer:
             pts = xs[::stride][:, cols]
             self.rec.log(f"particles/{name}", rr.Points3D(pts, colors=self._cost_colors(cost[::stride], lo, hi, cmap),
                                                           radii=radius))
-        ub = (np.asarray(st.best_x) - self.lower) / (self.upper - self.lower)
-        self.rec.log("particles/best", rr.Points3D([ub[cols]], radii=0.02, colors=[[255, 40, 40]],
-                                                   labels=[f"best, cost {st.best_cost:.4g}"]))
 
     def _log_best(self, st) -> None:
         rec = self.rec
@@ -327,9 +355,9 @@ class RerunStreamer:
                                                media_type=rr.MediaType.MARKDOWN))
         h = ev.flight.history
         if h is not None and len(h["t"]) > 1:
-            r = np.asarray(h["r"]) * _KM
+            r = exaggerate(np.asarray(h["r"]), self.mission, self.exaggeration) * _KM
             ph = np.asarray(h["phase"])
-            strips, colors, labels = [], [], []
+            strips, colors = [], []
             for phase in PHASES:
                 idx = np.nonzero(ph == phase.code)[0]
                 if idx.size == 0:
@@ -338,50 +366,47 @@ class RerunStreamer:
                 idx = np.append(idx, min(idx[-1] + 1, len(ph) - 1))
                 strips.append(r[idx])
                 colors.append(phase.color)
-                labels.append(phase.name)
-            rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=[2.0], labels=labels))
-            rec.log("scene/best_end", rr.Points3D([r[-1]], radii=[10.0], colors=[[255, 255, 0]],
-                                                  labels=[f"end: h = {report['h_f'] * _KM:.2f} km, "
-                                                          f"lambda = {report['lambda']:.4f}"]))
+            rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=[2.5]))
+            rec.log("scene/marks", rr.Points3D(**self._marks(h, r, report)))
         self._log_motor(ev, report)
         self._pending_best = (design, ev)
 
+    def _marks(self, h, r_km, report):
+        """Three labelled points far apart on the arc (launch, the lowest point after burn 1,
+        the end), instead of one label per phase strip (those overlap near the launch site)."""
+        from model.kepler import min_radius_during
+
+        ph = np.asarray(h["phase"])
+        pts, labels, colors = [r_km[0]], ["launch"], [[255, 60, 60]]
+        ic = np.nonzero(ph == 3)[0]
+        if ic.size:
+            i0, i1 = int(ic[0]), int(ic[-1])
+            rmin = float(min_radius_during(h["r"][i0], h["v"][i0], max(float(h["t"][i1] - h["t"][i0]), 0.0),
+                                           self.mission.mu)[0])
+            k = i0 + int(np.argmin(np.asarray(h["altitude"])[i0:i1 + 1]))
+            pts.append(r_km[k])
+            labels.append(f"lowest after burn 1: {rmin - self.mission.R_moon:,.0f} m")
+            colors.append([255, 255, 255])
+        pts.append(r_km[-1])
+        labels.append(f"end: h = {report['h_f'] * _KM:.1f} km, lambda {report['lambda']:.4f}")
+        colors.append([255, 255, 0])
+        return dict(positions=np.array(pts), radii=[10.0], colors=colors, labels=labels)
+
     def _log_motor(self, ev, report) -> None:
+        """Bar charts over burning time (burn 2 right after burn 1; bars as wide as the step)."""
         rec = self.rec
         b1, b2 = ev.motor.ballistics.burn1, ev.motor.ballistics.burn2
         t1 = np.asarray(b1.t[0], float)
-        t2 = np.asarray(b2.t[0], float) + (t1[-1] if t1.size else 0.0)  # burn 2 after burn 1, coast removed
-        t_end = float(t2[-1]) if t2.size else float(t1[-1])
-        if not (t_end > 0 and np.isfinite(t_end)):
+        t2 = np.asarray(b2.t[0], float) + (t1[-1] if t1.size else 0.0)  # coast removed
+        t = np.concatenate([t1, t2])
+        if t.size < 2 or not np.all(np.isfinite(t)):
             return
-        for k, (ent, label, unit, scale, fields_) in enumerate(_MOTOR_PANELS):
-            y0 = -k * (_PANEL_H + _PANEL_GAP)
-            series = [(np.concatenate([t1, t2]), np.concatenate([np.asarray(getattr(b1, f)[0]) * scale,
-                                                                   np.asarray(getattr(b2, f)[0]) * scale]))
-                      for f in fields_]
-            vmax = max(float(np.nanmax(s[1])) for s in series)
-            if not (vmax > 0 and np.isfinite(vmax)):
-                vmax = 1.0
-            strips = []
-            for ts, vs in series:
-                # burn 1 and 2 as separate strips (no line across the coast)
-                n1 = t1.size
-                for sl in (slice(0, n1), slice(n1, None)):
-                    xs = ts[sl] / t_end * _PANEL_W
-                    ys = y0 - _PANEL_H + vs[sl] / vmax * _PANEL_H
-                    strips.append(np.stack([xs, -ys], 1))  # 2-D views have y down: flip
-            cols = [[255, 170, 40]] * 2 + [[90, 200, 255]] * 2
-            rec.log(f"motor/{ent}/curve", rr.LineStrips2D(strips, colors=cols[:len(strips)], radii=[0.5]))
-            frame = np.array([[0, y0], [0, y0 - _PANEL_H], [_PANEL_W, y0 - _PANEL_H]])
-            tb = t1[-1] / t_end * _PANEL_W
-            sep = np.array([[tb, y0], [tb, y0 - _PANEL_H]])
-            rec.log(f"motor/{ent}/frame", rr.LineStrips2D([frame * [1, -1], sep * [1, -1]],
-                                                           colors=[[160, 160, 160], [90, 90, 90]], radii=[0.25]))
-            pos, labels = [[_PANEL_W / 2, -(y0 + 5)]], [f"{label} [{unit}] 0 - {vmax:.3g}"]
-            if k == len(_MOTOR_PANELS) - 1:  # time axis under the last panel only
-                pos.append([_PANEL_W / 2, -(y0 - _PANEL_H - 6)])
-                labels.append(f"burning time 0 - {t_end:.0f} s (burn 2 right of the grey line)")
-            rec.log(f"motor/{ent}/labels", rr.Points2D(pos, radii=[0.01], colors=[[230, 230, 230]], labels=labels))
+        widths = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+        widths = np.where(widths > 0, widths, np.median(widths[widths > 0]) if np.any(widths > 0) else 1.0)
+        for ent, scale, field, color in _MOTOR_SERIES:
+            v = np.concatenate([np.asarray(getattr(b1, field)[0]), np.asarray(getattr(b2, field)[0])]) * scale
+            v = np.nan_to_num(v, nan=0.0, posinf=0.0, neginf=0.0)
+            rec.log(ent, rr.BarChart(v, abscissa=t, widths=widths, color=color))
 
     # ---------------------------------------------------------------- end
     def log_status(self, status: str, message: str = "") -> None:
@@ -393,6 +418,11 @@ class RerunStreamer:
                 self.rec.set_time("iteration", sequence=self.last_iteration)
             self.rec.log("log", rr.TextLog(f"run {status}" + (f": {message}" if message else ""),
                                            level="INFO" if status in ("finished", "stopped") else "ERROR"))
+            best = ""
+            if self.best_report is not None:
+                best = (f"; best lambda {self.best_report['lambda']:.4f} "
+                        f"({'feasible' if self.best_report['feasible'] else 'not feasible'}), cost {self.best_cost:.5g}")
+            self._log_run_status(status, (message or "") + best)
 
     def close(self) -> None:
         """Log a deferred improvement (and pass it to ``on_best``), flush and disconnect
