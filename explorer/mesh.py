@@ -475,6 +475,12 @@ def dimension_labels(geom: RocketGeometry, precision: int = 3, view_azimuth_deg:
     return out
 
 
+def stack_height(geom: RocketGeometry) -> float:
+    """Height of the whole drawn stack [m], payload and nose included (L_tot, the paper's
+    Table 6 length, is the motor's: it stops below the payload)."""
+    return float(max(c.z0 + c.length for c in geom.components))
+
+
 #: height of the scale figure beside the rocket [m]
 HUMAN_HEIGHT_M = 1.8
 

@@ -287,7 +287,7 @@ def test_scene_tree_views_and_time_marker(session):
     np.testing.assert_allclose(session.scene_view.h_marker.position, want, rtol=1e-6)
     assert f"h = {readouts.fmt_length(st['altitude'])}" in session.w_time_readout.content
     assert f"×{k:g}" in session.w_legend.content  # the legend states the exaggeration
-    assert session.w_time.max == pytest.approx(float(h["t"][-1]))
+    assert session.w_time.max == float(np.ceil(h["t"][-1]))
     session.w_view.value = scene.VIEWS[0]
 
 

@@ -17,7 +17,6 @@ from model.design import DESIGN_SPACE
 from model.evaluate import Reason
 
 from .quantities import BURN1, window_mask
-from .readouts import fmt_length
 from .view import ViewData, report_value
 
 __all__ = ["COMPARE_ROWS", "OVERLAYS", "difference_markdown", "difference_rows", "overlay_data"]
@@ -82,8 +81,7 @@ def difference_markdown(a: ViewData, b: ViewData, label_a: str, label_b: str) ->
             f"({b.design.propellant}, {_feasible(b)})\n\n")
     lines = ["| quantity | A | B | B − A | |", "|---|---:|---:|---:|---:|"]
     lines += [f"| {q} | {va} | {vb} | {d} | {r} |" for q, va, vb, d, r in difference_rows(a, b)]
-    lo_a, lo_b = (fmt_length(v.lowest["altitude"]) if v.lowest else "n/a" for v in (a, b))
-    return head + "\n".join(lines) + f"\n\nlowest point after burn 1: A {lo_a}, B {lo_b}"
+    return head + "\n".join(lines)
 
 
 def _common(xa, ya, xb, yb, n: int = 400):

@@ -54,6 +54,7 @@ class DesignControls:
                                         "Reset": session.reset}[e.target.value]())
         self.w_note = gui.add_html("")
         self.sliders, self.boxes, self.msgs, self.forms = {}, {}, {}, {}
+        self._shown = design  # the design the widgets show
         lo, hi = DESIGN_SPACE.bounds(design.propellant)
         for group, title in (("motor", "Motor (x_HRM)"), ("trajectory", "Trajectory (x_flight)")):
             with gui.add_folder(title):
@@ -139,7 +140,8 @@ class DesignControls:
             s._syncing = prev
 
     def sync(self, design: Design) -> None:
-        """Push ``design`` into every widget (bounds follow the propellant)."""
+        """Push ``design`` into every widget (bounds follow the propellant); a refusal
+        shown under a box goes once the design changed."""
         lo, hi = DESIGN_SPACE.bounds(design.propellant)
         if self.w_prop.value != design.propellant:
             self.w_prop.value = design.propellant
@@ -154,6 +156,9 @@ class DesignControls:
             t = box_text(v)
             if self.boxes[n].value != t:
                 self.boxes[n].value = t
+            if self.msgs[n].visible and design != self._shown:
+                self.message(n, "")
+        self._shown = design
 
     def note(self, text_html: str) -> None:
         """A notice under the edit buttons (empty: none)."""

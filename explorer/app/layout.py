@@ -29,7 +29,9 @@ CONTROL_WIDTH = "large"
 PLOTS_WIDTH_PX = 500
 
 STYLE_SHEET = """<style>
-/* the headline stays at the top of the control panel while the rest scrolls */
+/* the headline stays at the top of the control panel while the rest scrolls (sticky needs
+   every box between it and the panel's scroll area to let it overflow) */
+.mantine-ScrollArea-content div:has(.la-headline) { overflow: visible !important; }
 div:has(> .la-headline) { position: sticky; top: 0; z-index: 30; background: var(--mantine-color-body);
   margin: -0.25rem -0.1rem 0.4rem -0.1rem; padding: 0.35rem 0.75rem 0.45rem 0.75rem;
   border-bottom: 1px solid var(--mantine-color-default-border); box-shadow: 0 3px 6px -4px rgba(0,0,0,0.25); }

@@ -137,7 +137,7 @@ def constraint_rows(vd: ViewData, mission: Mission = DEFAULT_MISSION) -> list[tu
     tvc, tvc_lim = report_value(r, "tvc_max_deg"), mission.tvc_limit_deg
     tvc_t = fmt_value(tvc, "deg", ".3g") if vd.motor_ok else "n/a"
     if tvc_lim is None:
-        out.append(("max TVC angle", tvc, math.nan, tvc_t, "—", None, "no limit: shown for information"))
+        out.append(("max TVC angle", tvc, math.nan, tvc_t, "—", None, "no limit (information)"))
     else:
         ok = None if not flew or not np.isfinite(tvc) else bool(tvc <= tvc_lim)
         out.append(("max TVC angle", tvc, tvc_lim, tvc_t, f"≤ {tvc_lim:g} deg", ok,

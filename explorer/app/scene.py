@@ -65,6 +65,14 @@ WHOLE_VIEW, LAUNCH_VIEW, OBLIQUE_VIEW = CAMERA_PRESETS
 _FOV = math.radians(75.0)
 
 
+def vertex_colors(rgb) -> np.ndarray:
+    """uint8 colours for viser's per-vertex line colours, which the client takes as linear
+    (its single-colour path takes sRGB): sRGB -> linear, so the arc shows the legend's colours."""
+    c = np.asarray(rgb, float) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.round(lin * 255.0).astype(np.uint8)
+
+
 def exaggerate(points_m: np.ndarray, mission: Mission, k: float) -> np.ndarray:
     """Moon-view scene coordinates of points [m]: altitude times ``k``, direction kept."""
     return _exaggerate_m(points_m, mission, k) / MOON_UNIT_M
@@ -192,9 +200,11 @@ class SceneView:
         if view == MOON:
             self._moon_camera(preset or self.preset)
             return
+        from explorer.mesh import stack_height
+
         shown = vd or current
         g = shown.geometry if shown is not None else None
-        L = float(g.L_tot) if g is not None else 4.0
+        L = stack_height(g) if g is not None else 5.0  # payload and nose included
         if view == COMPARE:  # from the front, the row of rockets across the screen
             L = max(L, self._compare_height)
             x0 = 0.5 * (self._compare_width - self._compare_spacing)
@@ -204,7 +214,7 @@ class SceneView:
         # the rocket and the person beside it, seen into the cut-away quadrant from a little above
         az = math.radians(ROCKET_VIEW_AZIMUTH_DEG)
         # margin for the slight view from above, which brings the nose nearer the camera
-        dist = self._fit_distance(0.5 * max(L * 0.55, 2.0), 0.5 * max(L, 2.0), 1.75)
+        dist = self._fit_distance(0.5 * max(L * 0.55, 2.0), 0.5 * max(L, 2.0), 1.3)
         look = (0.0, 0.0, 0.47 * L)
         pos = (dist * math.cos(az), dist * math.sin(az), look[2] + 0.15 * dist)
         self._set_cam(pos, look, max(dist, L))
@@ -219,7 +229,9 @@ class SceneView:
         rocket loaded must not have its nose cut)."""
         if self.view != ROCKET or vd.geometry is None:
             return
-        L = float(vd.geometry.L_tot)
+        from explorer.mesh import stack_height
+
+        L = stack_height(vd.geometry)
         if self._framed_L is None or abs(L / self._framed_L - 1.0) > REFRAME_CHANGE:
             self.set_camera(ROCKET, vd)
 
@@ -313,7 +325,10 @@ class SceneView:
         spacing = max(COMPARE_SPACING_M, 2.4 * widest)
         changed = (spacing * max(len(views), 1), spacing) != (self._compare_width, self._compare_spacing)
         self._compare_width, self._compare_spacing = spacing * max(len(views), 1), spacing
-        self._compare_height = max([float(v.geometry.L_tot) for v in views if v.geometry is not None] or [4.0]) + 1.0
+        from explorer.mesh import stack_height
+
+        heights = [stack_height(v.geometry) for v in views if v.geometry is not None]
+        self._compare_height = max(heights or [4.0]) + 1.0
         for k, v in enumerate(views):
             x = k * spacing
             p = v.design.propellant
@@ -324,7 +339,7 @@ class SceneView:
             g = v.geometry
             txt = labels_by_propellant[p] + (f"\nL_tot {g.L_tot:.2f} m, D_tot {g.D_tot:.2f} m" if g is not None else "")
             lp = f"/compare/{p}/label"
-            top = (g.L_tot + 0.35 + 0.55 * (k % 2)) if g is not None else 1.0
+            top = (stack_height(g) + 0.25 + 0.55 * (k % 2)) if g is not None else 1.0
             self.handles[lp] = self.scene.add_label(lp, txt, position=(x, 0.0, top), anchor="bottom-center")
             keep.add(lp)
         self._remove_missing("/compare/", keep)
@@ -347,7 +362,7 @@ class SceneView:
         k = int(vd.lowest["index"]) if vd.lowest is not None else len(r) - 1
         self._zoom_points = r[: min(k + max(3, k // 10), len(r) - 1) + 1]
         seg = np.stack([r[:-1], r[1:]], axis=1).astype(np.float32)
-        cols = np.repeat(phase_colors(h["phase"][1:])[:, None, :], 2, axis=1)
+        cols = np.repeat(vertex_colors(phase_colors(h["phase"][1:]))[:, None, :], 2, axis=1)
         self.handles[path] = self.scene.add_line_segments(path, points=seg, colors=cols, thickness=4.0,
                                                           thickness_units="screen")
         self.h_marker.visible = True

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import html
 import logging
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -614,7 +615,7 @@ class ExplorerSession:
         t_end = float(h["t"][-1]) if h is not None and len(h["t"]) > 1 else 1.0
         self._syncing = True
         try:
-            self.w_time.max = max(t_end, 1.0)
+            self.w_time.max = float(max(math.ceil(t_end), 1.0))  # a round end mark; the state clips to t_end
             if self.w_time.value > t_end:
                 self.w_time.value = t_end
         finally:
