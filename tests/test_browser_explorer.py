@@ -108,9 +108,11 @@ def _shot(page, name: str) -> bytes:
     _tidy(page)
     _frames(page, 3)
     png = page.screenshot(path=str(ARTIFACTS / f"explorer_{name}.png"))
-    if UPDATE_DOCS:  # refresh docs/explorer.md's screenshots only on request
+    if UPDATE_DOCS:  # refresh docs/explorer.md's screenshots (and the README's) only on request
         (ROOT / "docs" / "img").mkdir(parents=True, exist_ok=True)
         shutil.copyfile(ARTIFACTS / f"explorer_{name}.png", ROOT / "docs" / "img" / f"explorer_{name}.png")
+        if name == "rocket":
+            shutil.copyfile(ARTIFACTS / f"explorer_{name}.png", ROOT / "docs" / "img" / "explorer.png")
     return png
 
 

@@ -1,8 +1,9 @@
 """Real-browser tests (headless Debian Chromium through Playwright) of issue 6:
 
 * the rerun web viewer (bundled in the rerun-sdk wheel, served on 127.0.0.1 by
-  ``lunar-ascent replay``'s server) opens a recorded session; screenshot in
-  test-artifacts/rerun_replay.png;
+  ``lunar-ascent replay``'s server) opens a recorded session (the shipped example);
+  screenshot in test-artifacts/rerun_replay.png (and docs/img/ with
+  LUNAR_ASCENT_UPDATE_DOCS_IMG=1);
 * the explorer's "Optimise" panel starts an optimisation from the page and its progress
   readout moves; screenshot in test-artifacts/explorer_optimise.png.
 
@@ -40,16 +41,6 @@ def browser():
         b.close()
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    from explorer.recording.sessions import run_session
-    from model.study import default_options
-
-    folder = tmp_path_factory.mktemp("sessions")
-    d, rec = run_session("lox-wax", iterations=4, seed=1, options=default_options(60), sessions_dir=folder)
-    return folder, rec
-
-
 def _png_variety(png: bytes) -> int:
     """Distinct colours in a screenshot (a blank or error page has very few)."""
     import io
@@ -61,12 +52,11 @@ def _png_variety(png: bytes) -> int:
     return len(np.unique(q, axis=0))
 
 
-def test_rerun_web_viewer_opens_recorded_session(browser, recorded):
+def test_rerun_web_viewer_opens_recorded_session(browser, tmp_path):
     from explorer.recording.store import resolve_recording
     from explorer.recording.viewer import LiveViewer
 
-    folder, rec = recorded
-    path = resolve_recording(rec.rrd_path, folder)
+    path = resolve_recording("example_lox-wax", tmp_path)  # the shipped example: a real recorded run
     ARTIFACTS.mkdir(exist_ok=True)
     with LiveViewer("web", paths=[path]) as v:
         page = browser.new_page(viewport={"width": 1600, "height": 900})
@@ -86,10 +76,19 @@ def test_rerun_web_viewer_opens_recorded_session(browser, recorded):
                 continue
             variety = _png_variety(shot)
             if variety > 200:
-                page.wait_for_timeout(3000)  # let the layout settle
-                shot = page.screenshot(timeout=60_000)
                 break
+        # the viewer streams the recording in; for the docs' picture wait until two screenshots
+        # 3 s apart agree (all loaded), else a moment for the layout
+        t_end = time.monotonic() + (120 if os.environ.get("LUNAR_ASCENT_UPDATE_DOCS_IMG") == "1" else 3)
+        while variety > 200 and time.monotonic() < t_end:
+            page.wait_for_timeout(3000)
+            again = page.screenshot(timeout=60_000)
+            if again == shot:
+                break
+            shot = again
         (ARTIFACTS / "rerun_replay.png").write_bytes(shot)
+        if os.environ.get("LUNAR_ASCENT_UPDATE_DOCS_IMG") == "1":  # docs/sessions.md's screenshot, on request
+            (ARTIFACTS.parent / "docs" / "img" / "rerun_replay.png").write_bytes(shot)
         title = page.title()
         page.close()
     assert v.proc.poll() is not None  # the server is stopped

@@ -136,7 +136,7 @@ def test_recording_reads_back_with_expected_entities_and_iterations(finished):
     np.testing.assert_allclose(vals, np.concatenate([b1.thrust[0], b2.thrust[0]]) * 1e-3)
     absc = np.asarray(column_rows(ents, "/motor/thrust", "BarChart:abscissa")[-1][0]["buffer"])
     assert absc[0] == 0.0 and np.all(np.diff(absc) >= 0) and absc[-1] == pytest.approx(float(b1.duration[0] + b2.duration[0]))
-    # the arc's altitudes are exaggerated as the explorer's (explorer.shapes); three marks, no per-phase labels
+    # the arc's altitudes are exaggerated as the explorer's (explorer.shapes); two marks, no per-phase labels
     from explorer.shapes import DEFAULT_EXAGGERATION
     from model.mission import DEFAULT_MISSION
 
@@ -146,7 +146,8 @@ def test_recording_reads_back_with_expected_entities_and_iterations(finished):
     h_max = float(np.max(ev_rec.flight.history["altitude"]))
     assert top == pytest.approx(DEFAULT_MISSION.R_moon + DEFAULT_EXAGGERATION * h_max, rel=1e-6)
     labels = column_rows(ents, "/scene/marks", "Points3D:labels")[-1]
-    assert labels[0] == "launch" and labels[-1].startswith("end: h =") and len(labels) == 3
+    assert labels[-1].startswith("end: h =") and len(labels) in (1, 2)
+    assert len(labels) == 1 or labels[0].startswith("lowest after burn 1:")
 
 
 def test_json_round_trips_into_the_evaluator(finished):

@@ -79,6 +79,9 @@ class SessionRecorder:
     """Record one run as a session: a :class:`RerunStreamer` to ``<name>.rrd`` (and to a
     live viewer, if given) plus the atomically rewritten ``<name>.json``.
 
+    The session is named ``<utc-time>_<propellant>_s<seed>`` (or ``name``; a taken name
+    gets a suffix), and so is its rerun recording.
+
     Use it as the run's callback; pass :attr:`checkpoint_path` as the run's checkpoint;
     call :meth:`finish` with the ``run_optimization`` result, or :meth:`fail` with the
     exception (the context-manager form calls :meth:`fail` on an exception, and marks a
@@ -88,13 +91,15 @@ class SessionRecorder:
     def __init__(self, propellant: str, seed: int, settings: dict | None = None, sessions_dir=None,
                  live=None, own_live: bool = False, recording_id: str | None = None,
                  resumed_from: str | None = None, on_best: Callable | None = None, json_interval_s: float = 2.0,
-                 iterations_target: int | None = None, **streamer_kw):
+                 iterations_target: int | None = None, name: str | None = None, **streamer_kw):
         if propellant not in PROPELLANTS:
             raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed = {seed!r} is not allowed; need an integer >= 0")
         self.folder = _sessions_dir(sessions_dir)
-        self.name = _reserve(self.folder, f"{_utc_stamp()}_{propellant}_s{int(seed)}")
+        if name is not None and (not name or "/" in name or name.startswith(".")):
+            raise ValueError(f"name = {name!r} is not allowed; need a plain file name")
+        self.name = _reserve(self.folder, name or f"{_utc_stamp()}_{propellant}_s{int(seed)}")
         self.propellant, self.seed = propellant, int(seed)
         self.settings = dict(settings or {})
         self.live, self.own_live = live, own_live
@@ -231,7 +236,7 @@ def run_session(propellant: str, particles: int | None = None, iterations: int =
                 options=None, sessions_dir=None, live=None, stop: threading.Event | None = None,
                 on_best: Callable | None = None, callbacks: Iterable[Callable] = (), checkpoint_every: int = 5,
                 evaluator=None, keep_live: bool = True, mission: Mission = DEFAULT_MISSION,
-                **streamer_kw) -> tuple[dict, SessionRecorder]:
+                name: str | None = None, **streamer_kw) -> tuple[dict, SessionRecorder]:
     """Run an optimiser with streaming and write a session. Returns ``(session json, recorder)``.
 
     ``options`` (any algorithm's, :mod:`model.optim.registry`; default PSOGA with
@@ -246,7 +251,7 @@ def run_session(propellant: str, particles: int | None = None, iterations: int =
                     seed=int(seed), algorithm=alg.name, options=options.to_dict(),
                     checkpoint_every=int(checkpoint_every), mission=mission.to_dict())
     rec = SessionRecorder(propellant, seed, settings, sessions_dir=sessions_dir, live=live, on_best=on_best,
-                          iterations_target=int(iterations), mission=mission, **streamer_kw)
+                          iterations_target=int(iterations), mission=mission, name=name, **streamer_kw)
     try:
         result = run_optimization(propellant, iterations=iterations, seed=seed, options=options,
                                   callbacks=[rec, *callbacks], stop=stop, checkpoint=rec.checkpoint_path,

@@ -19,8 +19,8 @@ fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequ
   ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase,
   altitudes exaggerated as the explorer's Moon view, :func:`explorer.shapes.exaggerate`)
   around the Moon (``scene/moon``) and the target orbit ring (``scene/target_orbit``) is
-  logged with three labelled points far apart (launch, the lowest point after burn 1,
-  insertion: ``scene/marks``), its motor histories (``motor/*``) and a markdown table of
+  logged with two labelled points (the lowest point after burn 1, the end:
+  ``scene/marks``), its motor histories (``motor/*``) and a markdown table of
   the design and its Tables 5-7 (``best/design``, rows from :mod:`explorer.report_spec`).
   Phase names and colours come from :mod:`explorer.style`, the target orbit ring from
   :mod:`explorer.shapes` (the explorer draws the same ones);
@@ -214,10 +214,10 @@ class RerunStreamer:
         rec.log("scene/moon", rr.Ellipsoids3D(half_sizes=[[R, R, R]], colors=[[150, 150, 160]],
                                               fill_mode="solid"), static=True)
         ring = exaggerate(target_orbit_ring(m), m, self.exaggeration) * _KM
-        rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=[1.5],
+        rec.log("scene/target_orbit", rr.LineStrips3D([ring], colors=[[255, 255, 255, 160]], radii=rr.Radius.ui_points(1.0),
                                                       labels=[f"target orbit {m.orbit_label()}"]),
                 static=True)
-        rec.log("scene/launch_site", rr.Points3D([launch_site(m) * _KM], radii=[8.0],
+        rec.log("scene/launch_site", rr.Points3D([launch_site(m) * _KM], radii=rr.Radius.ui_points(5.0),
                                                  colors=[[255, 60, 60]]), static=True)
         # particle space: unit cube with labelled axes
         rec.log("particles", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -366,31 +366,34 @@ class RerunStreamer:
                 idx = np.append(idx, min(idx[-1] + 1, len(ph) - 1))
                 strips.append(r[idx])
                 colors.append(phase.color)
-            rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=[2.5]))
+            # widths in screen points: at the Moon's scale a 2.5 km line is thinner than a pixel
+            rec.log("scene/best_arc", rr.LineStrips3D(strips, colors=colors, radii=rr.Radius.ui_points(2.5)))
             rec.log("scene/marks", rr.Points3D(**self._marks(h, r, report)))
         self._log_motor(ev, report)
         self._pending_best = (design, ev)
 
     def _marks(self, h, r_km, report):
-        """Three labelled points far apart on the arc (launch, the lowest point after burn 1,
-        the end), instead of one label per phase strip (those overlap near the launch site)."""
+        """Labelled points on the arc: the lowest point after burn 1 (when the coast dips
+        below its start) and the end (the launch site is the red dot), instead of one label
+        per phase strip (those overlap near the launch site)."""
         from model.kepler import min_radius_during
 
         ph = np.asarray(h["phase"])
-        pts, labels, colors = [r_km[0]], ["launch"], [[255, 60, 60]]
+        pts, labels, colors = [], [], []
         ic = np.nonzero(ph == 3)[0]
         if ic.size:
             i0, i1 = int(ic[0]), int(ic[-1])
             rmin = float(min_radius_during(h["r"][i0], h["v"][i0], max(float(h["t"][i1] - h["t"][i0]), 0.0),
                                            self.mission.mu)[0])
             k = i0 + int(np.argmin(np.asarray(h["altitude"])[i0:i1 + 1]))
-            pts.append(r_km[k])
-            labels.append(f"lowest after burn 1: {rmin - self.mission.R_moon:,.0f} m")
-            colors.append([255, 255, 255])
+            if rmin < float(np.linalg.norm(h["r"][i0])) - 1.0:  # the coast dips below its start: say how low
+                pts.append(r_km[k])
+                labels.append(f"lowest after burn 1: {rmin - self.mission.R_moon:,.0f} m")
+                colors.append([255, 255, 255])
         pts.append(r_km[-1])
         labels.append(f"end: h = {report['h_f'] * _KM:.1f} km, lambda {report['lambda']:.4f}")
         colors.append([255, 255, 0])
-        return dict(positions=np.array(pts), radii=[10.0], colors=colors, labels=labels)
+        return dict(positions=np.array(pts), radii=rr.Radius.ui_points(5.0), colors=colors, labels=labels)
 
     def _log_motor(self, ev, report) -> None:
         """Bar charts over burning time (burn 2 right after burn 1; bars as wide as the step)."""
