@@ -161,7 +161,8 @@ class ExplorerSession:
         with tabs.add_tab("Optimise"):
             self.optimise_folder = gui.add_folder("Optimise")
             with self.optimise_folder:
-                self.w_best = gui.add_markdown("*No optimiser attached.*")
+                self.w_best = gui.add_markdown("*No optimiser run yet: a run's best design is offered here, "
+                                               "with Apply and Compare.*")
                 self.w_best_actions = gui.add_button_group("Optimiser best", ("Apply", "Compare"), visible=False,
                                                            hint="Apply: make it your design (undoable); Compare: "
                                                                 "pin it as design A in Plots > Compare")

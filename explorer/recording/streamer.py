@@ -263,9 +263,11 @@ class RerunStreamer:
             allowed = self._within_budget(st) or time.monotonic() - self._last_optional >= MIN_REFRESH_S
             if allowed or self.iterations_logged == 0:
                 self._log_cloud(st)
+                self._cloud_iteration = int(st.iteration)
                 self._last_optional = time.monotonic()
             else:
                 self.deferred += 1
+            self._last_state = st
             if self._pending_state is not None and (self.best_iteration is None or allowed):
                 self._log_best(self._pending_state)
                 self._pending_state = None
@@ -281,6 +283,8 @@ class RerunStreamer:
         return None
 
     _pending_best = None
+    _last_state = None  # the newest iteration state (its cloud is logged at close if it was deferred)
+    _cloud_iteration: int | None = None
 
     def _log_run_status(self, status: str, text: str) -> None:
         name = f" `{self.recording_name}`" if self.recording_name else ""
@@ -436,6 +440,10 @@ class RerunStreamer:
             self.closed = True
             last = self._pending_state
             try:
+                st = self._last_state
+                if st is not None and self._cloud_iteration != int(st.iteration):  # the cloud at the end, too
+                    self.rec.set_time("iteration", sequence=int(st.iteration))
+                    self._log_cloud(st)
                 if last is not None:  # an improvement deferred for the budget
                     self._log_best(last)
                     self._pending_state = None
