@@ -228,13 +228,18 @@ def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     assert d2["status"] == "finished" and d2["iterations_done"] == 3
 
 
-def test_overhead_budget_defers_but_never_loses_the_best(tmp_path):
+def test_overhead_budget_defers_but_never_loses_the_best(tmp_path, monkeypatch):
+    import explorer.recording.streamer as streamer_mod
+
+    monkeypatch.setattr(streamer_mod, "MIN_REFRESH_S", 1e9)  # the budget alone decides
     d, rec = S.run_session(PROP, iterations=6, seed=5, options=default_options(N), sessions_dir=tmp_path,
                            overhead_budget=1e-6)
     s = rec.streamer
     ents = read_rrd(rec.rrd_path)
     assert ents["/convergence/cost/best"]["iterations"] == list(range(7))  # scalars: always
-    assert ents["/particles/pso"]["iterations"] == [0]  # optional parts: only the first, then over budget
+    assert ents["/particles/best"]["iterations"] == list(range(7))  # the best point too (cheap)
+    # optional parts: the first, then over budget; the last cloud is logged at close
+    assert ents["/particles/pso"]["iterations"] == [0, 6]
     assert s.deferred == 6
     # the newest improvement is logged at close: the last markdown shows the final best design
     last = max((b for b in ents["/best/design"]["batches"] if "iteration" in b.schema.names),
@@ -242,6 +247,16 @@ def test_overhead_budget_defers_but_never_loses_the_best(tmp_path):
     text = last.column("TextDocument:text").to_pylist()[-1][0]
     assert f"lambda = {d['best_lambda']:.4f}" in text
     assert s.best_cost == pytest.approx(d["best_cost"], rel=1e-12)
+
+
+def test_optional_parts_refresh_at_least_every_min_refresh(tmp_path, monkeypatch):
+    import explorer.recording.streamer as streamer_mod
+
+    monkeypatch.setattr(streamer_mod, "MIN_REFRESH_S", 0.0)  # refresh whatever the budget
+    d, rec = S.run_session(PROP, iterations=4, seed=5, options=default_options(N), sessions_dir=tmp_path,
+                           overhead_budget=1e-6)
+    ents = read_rrd(rec.rrd_path)
+    assert ents["/particles/pso"]["iterations"] == list(range(5)) and rec.streamer.deferred == 0
 
 
 def test_sessions_are_never_overwritten(tmp_path):
