@@ -98,10 +98,9 @@ def _frames(page, n=2):
 
 
 def _tidy(page):
-    """Close the software-rendering notice."""
-    close = page.locator(".mantine-Notification-closeButton")
-    for _ in range(close.count()):
-        close.first.click()
+    """Hide viser's notifications (the software-rendering notice, download toasts) for the
+    screenshots: they animate in and out, so clicking them away is racy."""
+    page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
 
 
 def _shot(page, name: str) -> bytes:

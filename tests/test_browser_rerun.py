@@ -4,15 +4,13 @@
   ``lunar-ascent replay``'s server) opens a recorded session (the shipped example);
   screenshot in test-artifacts/rerun_replay.png (and docs/img/ with
   LUNAR_ASCENT_UPDATE_DOCS_IMG=1);
-* the explorer's "Optimise" panel starts an optimisation from the page and its progress
-  readout moves; screenshot in test-artifacts/explorer_optimise.png.
+(The explorer's Optimise panel is driven from the page in tests/test_browser_explorer.py.)
 
 Never ``playwright install``: the system Chromium is used.
 """
 from __future__ import annotations
 
 import os
-import re
 import time
 from pathlib import Path
 
@@ -95,52 +93,3 @@ def test_rerun_web_viewer_opens_recorded_session(browser, tmp_path):
     assert "rerun" in title.lower()
     assert variety > 200, f"the viewer page stayed (nearly) blank: {variety} colours"
     assert not [e for e in errors if "panic" in e.lower()], errors
-
-
-N_IT = 30  # long enough (a few seconds) for the page to show intermediate iterations
-
-
-def test_explorer_optimise_panel_progress_moves(browser, tmp_path):
-    from explorer.app import ExplorerApp
-    from explorer.app.optimise_panel import install_optimise_panel
-
-    app = ExplorerApp(port=0, sessions_dirs=[tmp_path], debounce_s=0.0)
-    panels = []
-    app.add_optimise_hook(lambda s: panels.append(
-        __import__("explorer.app.optimise_panel", fromlist=["optimise_hook"]).optimise_hook(
-            s, sessions_dir=tmp_path, default_particles=400, default_iterations=N_IT, live_viewer=True)))
-    ARTIFACTS.mkdir(exist_ok=True)
-    try:
-        page = browser.new_page(viewport={"width": 1600, "height": 1000})
-        page.goto(app.url, timeout=60_000)
-        page.get_by_text("Connected").first.wait_for(timeout=60_000) if page.get_by_text("Connected").count() else None
-        page.get_by_role("tab", name="Optimise").first.click(timeout=60_000) if page.get_by_role(
-            "tab", name="Optimise").count() else page.get_by_text("Optimise", exact=True).first.click(timeout=60_000)
-        start = page.get_by_role("button", name="Start")
-        start.wait_for(timeout=60_000)
-        start.click()
-        # the readout reads "iteration k/N, best lambda ..." and k grows while the run goes on;
-        # the final "finished after N iterations" counts as the last state seen
-        seen = set()
-        t_end = time.monotonic() + 120
-        while time.monotonic() < t_end:
-            txt = page.inner_text("body")
-            m = re.search(rf"iteration (\d+)/{N_IT}", txt)
-            if m:
-                seen.add(int(m.group(1)))
-            if f"finished after {N_IT} iterations" in txt:
-                seen.add(N_IT)
-                break
-            page.wait_for_timeout(100)
-        page.screenshot(path=str(ARTIFACTS / "explorer_optimise.png"), timeout=60_000)
-        body = page.inner_text("body")
-        page.close()
-    finally:
-        for p in panels:
-            p.close()
-        app.stop()
-    assert len(seen) >= 2, f"progress readout did not move: saw {sorted(seen)}"
-    assert f"finished after {N_IT} iterations" in body
-    assert "open the live rerun viewer" in body
-    assert panels and panels[0].result["status"] == "finished"
-    assert all(p.live is None or not p.live.running for p in panels)

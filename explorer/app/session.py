@@ -737,11 +737,11 @@ class ExplorerSession:
                 self.state = st
             elif st is not None:
                 note = "this tab was edited before its stored design arrived: kept the edits"
-            self.tab_id = tab
         if st is not None and untouched:
             self._frame_next = True
             self._sync_widgets()
         self.restore_note = note
+        self.tab_id = tab  # last: the tab counts as connected to its browser state from here
         if note:
             self._message(note)
         self.request()
