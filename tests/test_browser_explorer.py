@@ -105,6 +105,7 @@ def _tidy(page):
 
 def _shot(page, name: str) -> bytes:
     _tidy(page)
+    page.mouse.move(W // 2, 4)  # no tooltip over the controls
     _frames(page, 3)
     png = page.screenshot(path=str(ARTIFACTS / f"explorer_{name}.png"))
     if UPDATE_DOCS:  # refresh docs/explorer.md's screenshots (and the README's) only on request

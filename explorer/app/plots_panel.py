@@ -13,8 +13,11 @@ panel system), with tabs
 * **Sweep**: lambda and feasibility against one variable over its range, the feasible
   stretches shaded (:mod:`explorer.app.sweep`).
 
-uPlot charts get explicit y ranges (:func:`nice_range`): its automatic range breaks on
-the gaps (NaN) that separate the flight phases and the two overlaid designs.
+uPlot charts get explicit x and y ranges (:func:`nice_range`): its automatic y range
+breaks on the gaps (NaN) that separate the flight phases and the two overlaid designs,
+and viser's client keeps the x axis's *relative* zoom across data updates, which can
+leave a chart stuck on the first data's range (0-1) when the data arrives before the
+chart is rebuilt; an explicit x range rebuilds it on the new range.
 """
 from __future__ import annotations
 
@@ -41,6 +44,25 @@ _SWEEP_SERIES = (Series("feasible (shaded)", "rgba(47,158,68,0.5)", 0.0),
                  Series("current value", "#e03131", 0.0))
 
 
+def _round_step(span: float) -> float:
+    """A round tick step (1, 2, 2.5, 5 x 10^k) giving at most 6 steps over ``span``."""
+    step = 10.0 ** math.floor(math.log10(span / 5.0))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if span / (m * step) <= 6:
+            return step * m
+    return step * 10.0
+
+
+def _x_range(x) -> list[float]:
+    """The x range of a chart: the data's, its ends rounded out to a round step."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if x.size == 0 or x.max() <= x.min():
+        return [0.0, 1.0]
+    step = _round_step(float(x.max() - x.min()))
+    return [float(math.floor(x.min() / step) * step), float(math.ceil(x.max() / step) * step)]
+
+
 def nice_range(values, pad: float = 0.04) -> tuple[float, float]:
     """A y range holding every finite value of the arrays ``values``, padded and rounded
     to a round step (so uPlot's ticks stay round)."""
@@ -56,11 +78,7 @@ def nice_range(values, pad: float = 0.04) -> tuple[float, float]:
         lo, hi = 0.5 * (lo + hi) - 0.5 * floor, 0.5 * (lo + hi) + 0.5 * floor
         span = floor
     lo, hi = lo - pad * span, hi + pad * span
-    step = 10.0 ** math.floor(math.log10((hi - lo) / 5.0))
-    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
-        if (hi - lo) / (m * step) <= 6:
-            step *= m
-            break
+    step = _round_step(hi - lo)
     return (math.floor(lo / step) * step, math.ceil(hi / step) * step)
 
 
@@ -70,6 +88,10 @@ def push(handle, data: tuple[np.ndarray, ...], scale_of: list[str] | None = None
     scale_of = scale_of or ["y"] * (len(data) - 1)
     scales = dict(handle.scales or {})
     changed = False
+    xr = {"time": False, "range": _x_range(data[0])}
+    if scales.get("x") != xr:
+        scales["x"] = xr
+        changed = True
     for name in dict.fromkeys(scale_of):
         ys = [d for d, s in zip(data[1:], scale_of) if s == name]
         lo, hi = nice_range(ys)
@@ -110,7 +132,7 @@ class PlotsPanel:
             self.w_xy_note = gui.add_markdown("")
             self._xy_layout = ("speed", "altitude", "mass")
             cfg = self._xy_config(*self._xy_layout)
-            self.h_xy = gui.add_uplot((np.array([0.0, 1.0]), np.zeros(2), np.zeros(2)), title="Any quantity against "
+            self.h_xy = gui.add_uplot((np.array([0.0, 1.0]), np.zeros(2), np.zeros(2)), legend={"live": False}, title="Any quantity against "
                                       "any other", aspect=1.6, **cfg)
         with p.add_tab("Compare"):
             self.w_cmp_buttons = gui.add_button_group("Design A", ("Pin current", "Optimiser best", "Clear"))
@@ -216,7 +238,8 @@ class PlotsPanel:
         ser[4] = {**ser[4], "points": {"show": True, "size": 9, "stroke": "#e03131", "fill": "#e03131"}}
         self.h_sweep.series = tuple(ser)
         self.h_sweep.axes = cfg["axes"]
-        self.h_sweep.scales = {"x": {"time": False}, "y": {"auto": False, "range": [y_lo, y_hi]}}
+        self.h_sweep.scales = {"x": {"time": False, "range": [float(res.values[0]), float(res.values[-1])]},
+                               "y": {"auto": False, "range": [y_lo, y_hi]}}
         self.h_sweep.data = tuple(np.ascontiguousarray(d, np.float64) for d in data)
         self.h_sweep.visible = self.h_sweep_cost.visible = True
         cfgc = uplot_config(xl, (Series("log10 cost", "#d98c1a"),), (("y", "log10 cost"),))

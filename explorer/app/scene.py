@@ -322,7 +322,7 @@ class SceneView:
         widest diameter; labels at alternating heights so neighbours do not overlap."""
         keep = set()
         widest = max([float(v.geometry.D_tot) for v in views if v.geometry is not None] or [0.5])
-        spacing = max(COMPARE_SPACING_M, 2.4 * widest)
+        spacing = max(COMPARE_SPACING_M, 3.2 * widest)  # room for the labels between the rockets
         changed = (spacing * max(len(views), 1), spacing) != (self._compare_width, self._compare_spacing)
         self._compare_width, self._compare_spacing = spacing * max(len(views), 1), spacing
         from explorer.mesh import stack_height
@@ -337,7 +337,7 @@ class SceneView:
                 self._put_mesh(path, mesh, name, transparent, position=(x, 0.0, 0.0))
                 keep.add(path)
             g = v.geometry
-            txt = labels_by_propellant[p] + (f"\nL_tot {g.L_tot:.2f} m, D_tot {g.D_tot:.2f} m" if g is not None else "")
+            txt = labels_by_propellant[p] + (f"\n{g.L_tot:.2f} m x {g.D_tot:.2f} m" if g is not None else "")
             lp = f"/compare/{p}/label"
             top = (stack_height(g) + 0.25 + 0.55 * (k % 2)) if g is not None else 1.0
             self.handles[lp] = self.scene.add_label(lp, txt, position=(x, 0.0, top), anchor="bottom-center")
