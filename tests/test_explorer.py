@@ -6,6 +6,7 @@ import argparse
 import json
 import re
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,6 +188,83 @@ def test_compare_view_shows_the_chosen_pairs(session):
     shown = {k.split("/")[2] for k in session.scene_view.handles if k.startswith("/compare/")}
     assert shown == {"lox-wax", "lox-htpb", "h2o2-hdpe-paper"}
     session.w_view.value = scene.ROCKET
+
+
+def _user_pair(tmp_path, name="lox-wax-user"):
+    """A user's pair without a preset: LOX/wax under another name, another `a` range and a
+    coarse CEA grid (its table is made in the private cache in a few seconds)."""
+    from model.propellants import resolve_propellant
+
+    text = (Path(PROPELLANTS["lox-wax"].source_path).read_text()
+            .replace('name = "lox-wax"', f'name = "{name}"').replace('paper_pair = "lox-wax"\n', "")
+            .replace("n_p = 40", "n_p = 8").replace("n_of = 200", "n_of = 40")
+            .replace("a_min = 0.13", "a_min = 0.15").replace("a_max = 0.3\n", "a_max = 0.35\n"))
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    prop = resolve_propellant(str(f))
+    assert prop.name == name and prop.a_bounds == (0.15, 0.35) and not prop.shipped
+    return f, name
+
+
+def test_a_user_pair_without_a_preset_gets_a_borrowed_default_everywhere(user_cache, tmp_path):
+    """Issue 15's gap in the explorer: a registered pair with no preset of its own opens,
+    switches and compares on the best shipped preset flown with it, with a note."""
+    pytest.importorskip("cea")
+    from explorer.app.optimise_panel import add_optimise_panel
+    from explorer.cli import explore as cmd_explore
+
+    f, name = _user_pair(tmp_path)
+    assert state.own_preset(name) is None and name in list_propellants()
+    d, label = state.default_design(name)
+    base, _, on = label.partition(" on ")
+    assert on == name and base in preset_names() and d.propellant == name
+    assert state.clip_to_bounds(d) == d
+    # the rule, checked one design at a time: every preset flown with the pair, a kept or
+    # moved; the chosen one is feasible with the largest lambda, else of the lowest cost
+    cands = []
+    for n in preset_names():
+        p = get_preset(n)
+        cands += [state.switch_propellant(p, name), state.clip_to_bounds(p.replace(propellant=name))]
+    evs = [evaluate_design(c, record=False) for c in cands]
+    assert any(c == d for c in cands)
+    got = evaluate_design(d, record=False)
+    if got.feasible[0]:
+        assert got.lam[0] == max(e.lam[0] for e in evs if e.feasible[0])
+    else:
+        assert not any(e.feasible[0] for e in evs) and got.cost[0] == min(e.cost[0] for e in evs)
+    note = state.default_design_note(name)
+    assert name in note and base in note and "no preset" in note and state.default_design_note("lox-wax") == ""
+    # an explorer opened on the pair: the borrowed design and the note, the pair in every list
+    a = ExplorerApp(propellant=name, port=0, sessions_dirs=[tmp_path / "sessions"], debounce_s=0.0)
+    try:
+        s = a.create_session()
+        assert s.wait_idle(120) and s.errors == []
+        assert s.design == d and s.design_label == label and "no preset" in s.controls.w_note.content
+        assert name in s.w_prop.options and name in s.w_pairs and s.view.design == d
+        panel = add_optimise_panel(s.gui, s, sessions_dir=tmp_path / "sessions", live_viewer=False)
+        assert name in panel.w_prop.options and panel.w_prop.value == name
+        # switching to it from a shipped pair loads the same borrowed design; the compare view draws it
+        s.switch_propellant_to("lox-wax")
+        assert s.wait_idle(60) and s.design_label == "ours-lox-wax"
+        s.state.by_propellant.pop(name)  # as if this tab had never used the pair
+        for p, cb in s.w_pairs.items():
+            cb.value = p in ("lox-wax", name)
+        s.w_view.value = scene.COMPARE
+        assert s.wait_idle(120) and s.errors == []
+        assert {k.split("/")[2] for k in s.scene_view.handles if k.startswith("/compare/")} == {"lox-wax", name}
+        s.w_view.value = scene.ROCKET
+        s.switch_propellant_to(name)
+        assert s.wait_idle(60) and s.design == d and "no preset" in s.controls.w_note.content
+        s.switch_propellant_to("lox-wax", keep=True)
+        s.switch_propellant_to(name, keep=True)
+        assert s.wait_idle(60) and "no preset of its own" in s.controls.w_note.content and s.errors == []
+        panel.close()
+    finally:
+        a.stop()
+    # the command opens on it too (no refusal)
+    parser = argparse.ArgumentParser()
+    cmd_explore.add_parser(parser.add_subparsers(dest="command"))
+    assert cmd_explore.opening_design(parser.parse_args(["explore", "--propellant", str(f)])) == (None, "", name)
 
 
 def test_undo_merges_a_drag_redo_and_reset(session):
@@ -418,7 +496,9 @@ def test_derived_quantities_are_consistent():
     np.testing.assert_allclose(q["gravity"], m.mu / np.linalg.norm(h["r"], axis=1) ** 2)
     burn = q["phase"] <= 2
     np.testing.assert_allclose(q["twr"][burn], (h["thrust"] / (h["mass"] * q["gravity"]))[burn])
-    assert q["downrange"][0] == 0.0 and np.all(np.diff(q["downrange"]) >= 0)
+    # monotone; the coast's last sample and the insertion burn's first are one state reached
+    # on two paths, whose downranges differ by rounding (1e-9 m of 5,800 km)
+    assert q["downrange"][0] == 0.0 and np.all(np.diff(q["downrange"]) >= -1e-12 * q["downrange"][-1])
     # motor histories on the flight's time base: at burn-1 sample times they equal the motor's
     b = vd.burns
     n1 = int(np.searchsorted(b["t"], float(b["t1"]), side="right"))

@@ -197,6 +197,32 @@ def test_stop_mid_run_leaves_valid_recording_and_resume_continues(tmp_path):
         S.resume_session(rec2.name, sessions_dir=tmp_path)
 
 
+def test_a_session_of_a_user_file_pair_records_its_source_and_resumes_from_it(user_cache, tmp_path):
+    """Sessions (the explorer's Optimise panel runs them) record the pair as `optimize`
+    does (settings.propellant_source); a process that does not know the pair reopens it
+    from the recorded file to resume."""
+    pytest.importorskip("cea")
+    from model import propellants as props
+
+    text = Path(props.PROPELLANTS[PROP].source_path).read_text()
+    f = tmp_path / "wax-file.toml"
+    f.write_text(text.replace('name = "lox-wax"', 'name = "wax-file"').replace("n_p = 40", "n_p = 8")
+                 .replace("n_of = 200", "n_of = 40"))
+    name = props.resolve_propellant(str(f)).name
+    stop = threading.Event()
+    d, rec = S.run_session(name, iterations=3, seed=1, options=default_options(12), sessions_dir=tmp_path / "s",
+                           stop=stop, callbacks=[lambda st: stop.set() if st.iteration == 1 else None],
+                           checkpoint_every=1)
+    src = d["settings"]["propellant_source"]
+    assert d["status"] == "stopped" and src == props.propellant_record(name)
+    assert src["origin"] == "file" and src["path"] == str(f.resolve()) and src["cea_key"] == props.PROPELLANTS[name].cea_key
+    props._session.clear()  # a fresh process: the pair is known only through the session's record
+    assert name not in props.list_propellants()
+    d2, _ = S.resume_session(rec.name, sessions_dir=tmp_path / "s")
+    assert d2["status"] == "finished" and d2["iterations_done"] == 3
+    assert d2["settings"]["propellant_source"]["path"] == str(f.resolve())
+
+
 @pytest.mark.slow
 def test_crash_leaves_readable_recording_and_json_saying_so(tmp_path):
     script = textwrap.dedent(f"""
@@ -396,6 +422,11 @@ def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
         assert api.shown == []  # ... never put into the user's design
         assert panel.w_sessions.value == panel.recorder.name
         assert d["settings"]["algorithm"] == DEFAULT_ALGORITHM and panel.recorder.name in panel.w_sessions_table.content
+        # the pair's source recorded as `optimize` records it (settings.propellant_source)
+        from model.propellants import propellant_record
+
+        assert d["settings"]["propellant_source"] == propellant_record(panel.w_prop.value)
+        assert store.load_session(panel.recorder.name, tmp_path)["settings"]["propellant_source"]["origin"] == "shipped"
         panel.load_selected()  # the user's explicit choice
         assert api.shown[0][0] == Design.from_dict(d["design"])
         # a second run, another algorithm: the same viewer and link
@@ -415,6 +446,7 @@ def test_optimise_panel_runs_in_background_and_writes_a_session(tmp_path):
         assert panel.resume_selected(iterations=panel.result["iterations_done"] + 2)
         assert panel.wait(120) and panel.error is None, panel.error
         assert panel.result["status"] == "finished" and panel.result["resumed_from"] == stopped
+        assert panel.result["settings"]["propellant_source"] == propellant_record(panel.w_prop.value)
     finally:
         panel.close()
         server.stop()

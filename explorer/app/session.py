@@ -50,7 +50,8 @@ from .mission_panel import MissionPanel
 from .plots_panel import PlotsPanel
 from .report import history_csv, report_html
 from .scene import CAMERA_PRESETS, COMPARE, DEFAULT_EXAGGERATION, EXAGGERATIONS, MOON, ROCKET, VIEWS, SceneView
-from .state import DesignState, clip_to_bounds, default_design, parse_number, switch_propellant
+from .state import (DesignState, clip_to_bounds, default_design, default_design_note, own_preset, parse_number,
+                    switch_propellant)
 from .sweep import DEFAULT_POINTS, sweep
 from .view import ViewData, compute_view, flight_state_at
 from .worker import LatestWorker
@@ -89,7 +90,7 @@ class ExplorerSession:
         self.gui = gui
         self.client = client
         self.mission: Mission = app.mission
-        d0, label0 = (design, design_label) if design is not None else default_design(app.propellant)
+        d0, label0 = (design, design_label) if design is not None else default_design(app.propellant, self.mission)
         self.state = DesignState(d0, label0)
         self.best_design: Design | None = None
         self.best_info = ""
@@ -100,7 +101,7 @@ class ExplorerSession:
         self.errors: list[str] = []  #: internal errors caught in the worker (should stay empty)
         self.tab_id: str | None = None  #: this tab's id in the browser (persistence)
         self.restore_note = ""
-        self._syncing = False  # True while code (not the user) sets widget values
+        self._sync_local = threading.local()  # see _syncing
         self._closed = False
         self._frame_next = True  # re-frame the camera after the next redraw (a loaded design)
         self._play_stop = threading.Event()
@@ -111,9 +112,24 @@ class ExplorerSession:
         self.scene_view = SceneView(scene, self.mission, client)
         self._sync_widgets()
         self.worker = LatestWorker(self._render, self._on_render_error, debounce_s=app.debounce_s)
+        if design is None:  # a pair without a preset of its own opens on a borrowed one: say so
+            note = default_design_note(d0.propellant, self.mission)
+            if note:
+                self._message(note)
         self.request()
 
     # ------------------------------------------------------------------ state
+    @property
+    def _syncing(self) -> bool:
+        """True while *this thread's* code (not the user) sets widget values, so their
+        callbacks do nothing. Per thread: a redraw setting the time slider in the worker
+        must not swallow a slider change the user makes at that moment."""
+        return getattr(self._sync_local, "on", False)
+
+    @_syncing.setter
+    def _syncing(self, on: bool) -> None:
+        self._sync_local.on = bool(on)
+
     @property
     def design(self) -> Design:
         return self.state.design
@@ -389,14 +405,16 @@ class ExplorerSession:
         self._offer_switch(p)
 
     def _offer_switch(self, p: str) -> None:
-        opt, opt_name = default_design(p)
+        opt, opt_name = default_design(p, self.mission)
         lam_txt = ""
         try:
             vd = self._cached_view(opt)
             lam_txt = f" (λ = {vd.report['lambda']:.4f}, {'feasible' if vd.reason == Reason.FEASIBLE else 'not feasible'})"
         except Exception:  # pragma: no cover - the offer still works without the figure
             pass
-        what = "its shipped optimum" if opt_name.startswith("ours-") else "the paper's Table 4 vector"
+        own = own_preset(p)
+        what = ("its shipped optimum" if opt_name.startswith("ours-") else "the paper's Table 4 vector"
+                if own is not None else f"a shipped preset's variables ({p} has no preset of its own)")
         if self.client is None:  # no page to ask: keep the values (the API's behaviour), say what is offered
             self.switch_propellant_to(p, keep=True)
             return
@@ -421,15 +439,20 @@ class ExplorerSession:
 
     def switch_propellant_to(self, p: str, keep: bool = False) -> None:
         """Switch to propellant ``p``: its default design (``ours-<p>`` when shipped, else
-        ``paper-<p>``), or with ``keep`` the current variables (``a`` rescaled)."""
+        ``paper-<p>``, else for a pair without a preset the best shipped preset flown with
+        it, :func:`explorer.app.state.fallback_design`, with a note saying so), or with
+        ``keep`` the current variables (``a`` rescaled)."""
+        opt, opt_name = default_design(p, self.mission)
+        borrowed = own_preset(p) is None  # a user's pair: the default is another pair's preset (note says which)
         if keep:
             self.set_design(switch_propellant(self.design, p), label=f"{self.design_label or 'custom'} on {p}")
-            opt, opt_name = default_design(p)
-            self.controls.note(html.escape(f"kept your variables on {p}; its optimum is the preset {opt_name}"))
+            hint = ("it has no preset of its own; the Optimise tab finds its optimum" if borrowed
+                    else f"its optimum is the preset {opt_name}")
+            self.controls.note(html.escape(f"kept your variables on {p}; {hint}"))
         else:
-            d, name = default_design(p)
-            self.set_design(d, label=name)
-            self.controls.note(html.escape(f"loaded {name}, the default design of {p}"))
+            self.set_design(opt, label=opt_name)
+            self.controls.note(html.escape(default_design_note(p, self.mission) if borrowed
+                                           else f"loaded {opt_name}, the default design of {p}"))
 
     # ------------------------------------------------------------------ mission
     def set_mission(self, mission: Mission) -> None:
@@ -479,7 +502,7 @@ class ExplorerSession:
     def _status_html(self, vd: ViewData) -> str:
         label = self.design_label or "custom"
         note = ""
-        if label.startswith("paper-") and vd.reason != Reason.FEASIBLE:
+        if label.startswith("paper-") and " on " not in label and vd.reason != Reason.FEASIBLE:
             note = (" — the paper's Table 4 vector is rounded and does not reach the orbit in our model; "
                     "load an <i>ours-*</i> preset or move the sliders")
         return (f"<b>{html.escape(PROPELLANTS[vd.design.propellant].label)}</b> · design: "
@@ -532,7 +555,7 @@ class ExplorerSession:
         for p, cb in self.w_pairs.items():
             if not cb.value and p != vd.design.propellant:
                 continue
-            out.append(vd if p == vd.design.propellant else self._cached_view(self.state.design_for(p)))
+            out.append(vd if p == vd.design.propellant else self._cached_view(self.state.design_for(p, self.mission)))
         return out
 
     def _on_view(self):

@@ -3,6 +3,7 @@ parser, the propellant switch, and :class:`DesignState` (current design, undo hi
 the last design per propellant). No GUI here: the session wires these to widgets."""
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -12,11 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from model.design import DESIGN_SPACE, Design
+from model.evaluate import evaluate, reason_text
+from model.mission import DEFAULT_MISSION, Mission
 from model.presets import get_preset, preset_names
 from model.propellants import PROPELLANTS
 
-__all__ = ["DesignState", "UNDO_MERGE_S", "clip_to_bounds", "default_design", "parse_number", "parse_value",
-           "saved_session_designs", "switch_propellant"]
+__all__ = ["DesignState", "UNDO_MERGE_S", "clip_to_bounds", "default_design", "default_design_note",
+           "fallback_design", "own_preset", "parse_number", "parse_value", "saved_session_designs",
+           "switch_propellant"]
 
 #: undo: consecutive changes of one variable within this many seconds are one undo step (a drag)
 UNDO_MERGE_S = 1.5
@@ -27,16 +31,72 @@ PERSIST_DEPTH = 50
 STATE_FORMAT = "lunar-ascent-explorer-state-1"
 
 
-def default_design(propellant: str) -> tuple[Design, str]:
-    """The design the explorer opens on: our shipped optimum (``ours-<propellant>``) when
-    present, else the paper's Table 4 vector (which misses the orbit in our model)."""
+def default_design(propellant: str, mission: Mission | None = None) -> tuple[Design, str]:
+    """The design the explorer opens on for ``propellant``: our shipped optimum
+    (``ours-<propellant>``) when present, else the paper's Table 4 vector (which misses
+    the orbit in our model), else (a user's pair without a preset) :func:`fallback_design`
+    on ``mission``, labelled ``"<preset> on <propellant>"``."""
     if propellant not in PROPELLANTS:
         raise ValueError(f"propellant = {propellant!r} is not known; allowed: {', '.join(PROPELLANTS)}")
+    name = own_preset(propellant)
+    if name is not None:
+        return get_preset(name), name
+    d, label, _ = fallback_design(propellant, mission)
+    return d, label
+
+
+def own_preset(propellant: str) -> str | None:
+    """The preset of ``propellant`` itself (``ours-`` first, then ``paper-``), or None."""
     names = preset_names()
-    for name in (f"ours-{propellant}", f"paper-{propellant}"):
-        if name in names:
-            return get_preset(name), name
-    raise ValueError(f"no preset for propellant = {propellant!r}")  # pragma: no cover
+    return next((n for n in (f"ours-{propellant}", f"paper-{propellant}") if n in names), None)
+
+
+def default_design_note(propellant: str, mission: Mission | None = None) -> str:
+    """What the opening design of ``propellant`` is when the pair has no preset of its
+    own (empty otherwise): :func:`fallback_design`'s note."""
+    if own_preset(propellant) is not None:
+        return ""
+    return fallback_design(propellant, mission)[2]
+
+
+def fallback_design(propellant: str, mission: Mission | None = None) -> tuple[Design, str, str]:
+    """(design, label, note) for a pair without a preset of its own (a user's pair).
+
+    Every preset of the other pairs is flown with ``propellant`` twice, all in one batch
+    on ``mission``: with its ``a`` kept (clipped into this pair's range) and with ``a``
+    at the same relative place in this pair's range (:func:`switch_propellant`). The one
+    chosen is feasible with the largest lambda, else (none feasible) the one of lowest
+    cost, the nearest to reaching the orbit. The note says which preset it is, how it
+    flies and that the pair's own optimum comes from the Optimise tab. Cached per pair
+    (its CEA inputs) and mission."""
+    prop = PROPELLANTS[propellant]
+    return _fallback(prop.name, prop.cea_key, mission if mission is not None else DEFAULT_MISSION)
+
+
+@functools.lru_cache(maxsize=32)
+def _fallback(propellant: str, cea_key: str, mission: Mission) -> tuple[Design, str, str]:
+    names = [n for n in preset_names() if not n.endswith(f"-{propellant}")]
+    names.sort(key=lambda n: not n.startswith("ours-"))  # our optima before the paper's rounded vectors
+    if not names:  # pragma: no cover - the package ships presets
+        raise ValueError(f"no preset to start propellant = {propellant!r} from")
+    cands: list[tuple[Design, str, str]] = []
+    for n in names:
+        d = get_preset(n)
+        kept = clip_to_bounds(Design.from_dict({**d.to_dict(), "propellant": propellant}))
+        for e, how in ((kept, "a kept" if kept.a == d.a else "a clipped into its range"),
+                       (switch_propellant(d, propellant), "a moved to the same place in its range")):
+            if all(e != c[0] for c in cands):
+                cands.append((e, n, how))
+    ev = evaluate(np.stack([c[0].to_array() for c in cands]), propellant, mission)
+    feas = np.asarray(ev.feasible, bool)
+    key = np.where(feas, -np.asarray(ev.lam, float), np.asarray(ev.cost, float))
+    i = int(np.lexsort((np.arange(len(cands)), key, ~feas))[0])  # feasible first, then the key, then order
+    d, name, how = cands[i]
+    flies = (f"λ = {ev.lam[i]:.4f}, feasible" if feas[i] else
+             f"none is feasible; this one has the lowest cost, λ = {ev.lam[i]:.4f}: {reason_text(int(ev.reason[i]))}")
+    note = (f"{propellant} has no preset of its own: opened on {name}'s variables ({how}), the best of the "
+            f"{len(names)} shipped presets flown with {propellant} ({flies}). The Optimise tab finds its own optimum.")
+    return d, f"{name} on {propellant}", note
 
 
 def saved_session_designs(root: Path | str = "sessions", limit: int = 20) -> dict[str, Design]:
@@ -201,11 +261,12 @@ class DesignState:
             self._set(nxt, label)
         return True
 
-    def design_for(self, propellant: str) -> Design:
-        """The last design this tab used for ``propellant`` (else that propellant's default)."""
+    def design_for(self, propellant: str, mission: Mission | None = None) -> Design:
+        """The last design this tab used for ``propellant`` (else that propellant's default
+        on ``mission``, :func:`default_design`)."""
         with self.lock:
             d = self.by_propellant.get(propellant)
-        return d if d is not None else default_design(propellant)[0]
+        return d if d is not None else default_design(propellant, mission)[0]
 
     # ---------------------------------------------------------------- persistence
     def to_dict(self, depth: int = PERSIST_DEPTH) -> dict:

@@ -39,11 +39,9 @@ def opening_design(args) -> tuple[Design | None, str, str]:
         if prop is not None and d.propellant != prop:
             raise ValueError(f"preset = {args.preset!r} is for propellant {d.propellant}, not --propellant {prop}")
         return d, args.preset, d.propellant
-    prop = prop or "lox-wax"
-    if not any(n in preset_names() for n in (f"ours-{prop}", f"paper-{prop}")):  # e.g. a user pair
-        raise ValueError(f"--propellant {prop}: no preset design for this pair (ours-{prop}, paper-{prop}); "
-                         "open it on a design with --design FILE (a design JSON or a result.json)")
-    return None, "", prop
+    # a pair without a preset (a user's) opens on the best shipped preset flown with it, and
+    # the page says so (explorer.app.state.fallback_design)
+    return None, "", prop or "lox-wax"
 
 
 def run(args) -> int:

@@ -36,7 +36,7 @@ import numpy as np
 
 from model.jsonio import json_ready, write_json_atomic
 from model.mission import DEFAULT_MISSION, Mission
-from model.propellants import PROPELLANTS
+from model.propellants import PROPELLANTS, propellant_record, reopen_propellant
 from model.optim.registry import algorithm_of
 from model.study import default_options, run_optimization
 
@@ -247,9 +247,11 @@ def run_session(propellant: str, particles: int | None = None, iterations: int =
     if options is None:
         options = default_options(particles if particles is not None else 500)
     alg = algorithm_of(options)
+    # which pair (name, origin, file path, CEA key), as `optimize` records it, so the session reopens
     settings = dict(propellant=propellant, particles=alg.population(options), iterations=int(iterations),
                     seed=int(seed), algorithm=alg.name, options=options.to_dict(),
-                    checkpoint_every=int(checkpoint_every), mission=mission.to_dict())
+                    checkpoint_every=int(checkpoint_every), mission=mission.to_dict(),
+                    propellant_source=propellant_record(propellant))
     rec = SessionRecorder(propellant, seed, settings, sessions_dir=sessions_dir, live=live, on_best=on_best,
                           iterations_target=int(iterations), mission=mission, name=name, **streamer_kw)
     try:
@@ -284,14 +286,18 @@ def resume_session(session, iterations: int | None = None, sessions_dir=None, li
     every = int(st.get("checkpoint_every", 5))
     if mission is None:
         mission = Mission.from_dict(st["mission"]) if st.get("mission") else DEFAULT_MISSION
-    settings = {**st, "iterations": total, "resumed_from": old["name"], "mission": mission.to_dict()}
-    rec = SessionRecorder(old["propellant"], int(old["seed"]), settings, sessions_dir=folder, live=live,
+    # the pair as recorded (a user's file pair is read again from its file if this process lacks it)
+    src = st.get("propellant_source")
+    prop = reopen_propellant(src) if isinstance(src, dict) else old["propellant"]
+    settings = {**st, "iterations": total, "resumed_from": old["name"], "mission": mission.to_dict(),
+                "propellant_source": propellant_record(prop)}
+    rec = SessionRecorder(prop, int(old["seed"]), settings, sessions_dir=folder, live=live,
                           recording_id=old.get("recording_id"), resumed_from=old["name"], on_best=on_best,
                           iterations_target=total, mission=mission, **streamer_kw)
     old["resumed_by"] = rec.name
     write_json_atomic(folder / f"{old['name']}.json", old)
     try:
-        result = run_optimization(old["propellant"], iterations=total, callbacks=[rec, *callbacks], stop=stop,
+        result = run_optimization(prop, iterations=total, callbacks=[rec, *callbacks], stop=stop,
                                   checkpoint=rec.checkpoint_path, checkpoint_every=every, resume=ckpt,
                                   evaluator=evaluator, mission=mission)
     except BaseException as e:
