@@ -47,9 +47,14 @@ ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts"
 UPDATE_DOCS = os.environ.get("LUNAR_ASCENT_UPDATE_DOCS_IMG") == "1"
 W, H = 1400, 900
+#: the longest any one wait may take before the test fails. Waits are on page text and server
+#: state, so this is only how long a loaded 2-core machine may need (software WebGL, other
+#: jobs), never a result's tolerance: generous on purpose.
+WAIT_S = float(os.environ.get("LUNAR_ASCENT_BROWSER_WAIT_S", "300"))
+WAIT_MS = WAIT_S * 1e3
 
 
-def _until(cond, timeout=60.0, what="the page"):
+def _until(cond, timeout=WAIT_S, what="the page"):
     """Poll a cheap condition (server state) until it holds."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
@@ -74,13 +79,14 @@ def ui(tmp_path_factory):
     pw = sync_api.sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
     page = browser.new_page(viewport={"width": W, "height": H}, accept_downloads=True)
+    page.set_default_timeout(WAIT_MS)  # every click, fill and wait of Playwright
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(app.url)
-    page.wait_for_function("document.body.innerText.includes('λ =')", timeout=90_000)
+    page.wait_for_function("document.body.innerText.includes('λ =')", timeout=WAIT_MS)
     session = _until(lambda: next(iter(app.sessions.values()), None), what="a session")
     _until(lambda: session.tab_id is not None, what="the tab's id from the browser")
-    assert session.wait_idle(60)
+    assert session.wait_idle(WAIT_S)
     ARTIFACTS.mkdir(exist_ok=True)
     yield app, page, session, errors
     browser.close()
@@ -177,7 +183,7 @@ def test_opens_with_pinned_headline_and_keyboard_slider(ui):
         page.keyboard.press("ArrowRight")
     step = s.w_sliders[name].step
     _until(lambda: abs(s.design.mdot_ox0 - (before.mdot_ox0 + 5 * step)) < 0.5 * step, what="the slider")
-    assert s.wait_idle(30) and s.design == before.replace(mdot_ox0=s.design.mdot_ox0)
+    assert s.wait_idle(WAIT_S) and s.design == before.replace(mdot_ox0=s.design.mdot_ox0)
     want = evaluate_design(s.design).report(0)
     page.wait_for_function("t => document.body.innerText.includes(t)", arg=f"λ = {want['lambda']:.4f}")
     _until(lambda: _box(page, name).input_value() == f"{s.design.mdot_ox0:.6g}", what="the number box")
@@ -187,14 +193,14 @@ def test_opens_with_pinned_headline_and_keyboard_slider(ui):
     y0, b0 = head.bounding_box()["y"], _boxes(page).nth(0).bounding_box()["y"]
     page.mouse.move(1280 - 150, 720 - 150)
     page.mouse.wheel(0, 2000)
-    _until(lambda: _boxes(page).nth(0).bounding_box()["y"] < b0 - 150, timeout=20, what="the panel to scroll")
+    _until(lambda: _boxes(page).nth(0).bounding_box()["y"] < b0 - 150, what="the panel to scroll")
     assert y0 - 10 <= head.bounding_box()["y"] <= y0 and head.is_visible()
     assert _boxes(page).nth(15).bounding_box()["y"] < 720  # all 16 number boxes can be reached
     _shot(page, "scrolled_1280x720")
     page.mouse.wheel(0, -4000)
     page.set_viewport_size({"width": W, "height": H})
     s.reset()  # back to the opening design for the next tests
-    assert s.wait_idle(30) and s.design == s.start_design
+    assert s.wait_idle(WAIT_S) and s.design == s.start_design
 
 
 @pytest.mark.parametrize("name, text, want", [
@@ -217,7 +223,7 @@ def test_number_boxes_parse_what_people_type(ui, name, text, want):
     if want is None:
         # refused: the reason appears next to the box, the box shows the design's value again
         msg = page.locator("form:has(.mantine-Slider-root) .la-msg")
-        msg.first.wait_for(timeout=30_000)
+        msg.first.wait_for(timeout=WAIT_MS)
         assert name in msg.first.inner_text() and "allowed" in msg.first.inner_text()
         _until(lambda: box.input_value() == f"{getattr(s.design, name):.6g}", what="the box to show the value")
         assert s.design == before
@@ -225,7 +231,7 @@ def test_number_boxes_parse_what_people_type(ui, name, text, want):
         _until(lambda: getattr(s.design, name) == want, what=f"{name} = {want}")
         assert s.design == before.replace(**{name: want})
         _until(lambda: box.input_value() == f"{want:.6g}", what="the box to show the applied value")
-        assert s.wait_idle(30)
+        assert s.wait_idle(WAIT_S)
         page.wait_for_function("t => document.body.innerText.includes(t)",
                                arg=f"λ = {evaluate_design(s.design).report(0)['lambda']:.4f}")
 
@@ -233,16 +239,16 @@ def test_number_boxes_parse_what_people_type(ui, name, text, want):
 def test_arc_visible_in_the_moon_view(ui):
     app, page, s, errors = ui
     s.reset()
-    assert s.wait_idle(30)
+    assert s.wait_idle(WAIT_S)
     from explorer.style import PHASES
 
     colours = [p.color for p in PHASES]
     box = _canvas_box(page)
     _select(page, "View", "Moon & ascent")
     _until(lambda: s.w_view.value == "Moon & ascent", what="the view")
-    assert s.wait_idle(30)
+    assert s.wait_idle(WAIT_S)
     # the default Moon camera (a side view from the orbit normal) shows the arc: wait for its pixels
-    t_end, arc_px = time.monotonic() + 60, 0
+    t_end, arc_px = time.monotonic() + WAIT_S, 0
     while time.monotonic() < t_end and arc_px < 400:
         _frames(page, 2)
         png = page.screenshot()
@@ -252,7 +258,7 @@ def test_arc_visible_in_the_moon_view(ui):
     # control: the pixels are the arc's (hidden, they go)
     arc = s.scene_view.handles["/moon/arc"]
     arc.visible = False
-    t_end, hidden_px = time.monotonic() + 30, arc_px
+    t_end, hidden_px = time.monotonic() + WAIT_S, arc_px
     while time.monotonic() < t_end and hidden_px > 0.1 * arc_px:
         _frames(page, 2)
         hidden_px = _colour_pixels(page.screenshot(), colours, _canvas_box(page))
@@ -302,7 +308,7 @@ def test_profile_plot_and_lowest_point_readout(ui):
 def test_compare_and_sweep(ui):
     app, page, s, errors = ui
     _select(page, "View", "Compare propellants")
-    assert s.wait_idle(60)
+    assert s.wait_idle(WAIT_S)
     _until(lambda: any(k.startswith("/compare/lox-htpb/") for k in s.scene_view.handles), what="the compare view")
     _shot(page, "compare_propellants")
     _select(page, "View", "Rocket")
@@ -315,7 +321,7 @@ def test_compare_and_sweep(ui):
     box.fill(f"{a.t_co - 30:.6g}")
     box.press("Enter")
     _until(lambda: s.design.t_co != a.t_co, what="design B")
-    assert s.wait_idle(30)
+    assert s.wait_idle(WAIT_S)
     _tab(page, "Compare")
     page.wait_for_function("t => document.body.innerText.includes(t)", arg="B − A")
     body = _body(page)
@@ -326,7 +332,7 @@ def test_compare_and_sweep(ui):
     _tab(page, "Sweep")
     _select(page, "Variable", "t_co")
     page.get_by_role("button", name="Run sweep", exact=True).click()
-    page.wait_for_function("() => document.body.innerText.includes('designs in')", timeout=60_000)
+    page.wait_for_function("() => document.body.innerText.includes('designs in')", timeout=WAIT_MS)
     res = s.sweep_result
     assert res is not None and res.name == "t_co" and len(res.values) == 300
     assert res.feasible.any() and "Feasible for" in _body(page)
@@ -338,7 +344,7 @@ def test_compare_and_sweep(ui):
     _shot(page, "sweep")
     s.clear_reference()
     s.reset()
-    assert s.wait_idle(30)
+    assert s.wait_idle(WAIT_S)
 
 
 def test_optimise_run_leaves_the_design_until_apply_and_the_viewer_link_stays(ui):
@@ -363,10 +369,10 @@ def test_optimise_run_leaves_the_design_until_apply_and_the_viewer_link_stays(ui
         prev = panel.recorder.name if panel.recorder is not None else None
         page.get_by_role("button", name="Start", exact=True).click()
         _until(lambda: panel.recorder is not None and panel.recorder.name != prev and not panel.running,
-               timeout=180, what=f"run {run + 1} to finish")
+               what=f"run {run + 1} to finish")
         assert panel.result["status"] == "finished" and panel.error is None
         names.append(panel.recorder.name)
-        page.wait_for_function("t => document.body.innerText.includes(t)", arg=names[-1], timeout=60_000)
+        page.wait_for_function("t => document.body.innerText.includes(t)", arg=names[-1], timeout=WAIT_MS)
         # the run's best is offered; the design being edited is untouched
         assert s.design == mine and s.best_design is not None and s.best_design != mine
         assert page.locator(".la-headline").inner_text() == head0
@@ -377,17 +383,17 @@ def test_optimise_run_leaves_the_design_until_apply_and_the_viewer_link_stays(ui
     best = s.best_design
     page.get_by_role("button", name="Apply", exact=True).click()
     _until(lambda: s.design == best, what="Apply")
-    assert s.design_label == "optimiser best" and s.wait_idle(30)
+    assert s.design_label == "optimiser best" and s.wait_idle(WAIT_S)
     page.wait_for_function("t => document.body.innerText.includes(t)",
                            arg=f"λ = {evaluate_design(best).report(0)['lambda']:.4f}")
     s.undo()
-    assert s.wait_idle(30) and s.design == mine
+    assert s.wait_idle(WAIT_S) and s.design == mine
 
 
 def test_report_download(ui):
     app, page, s, errors = ui
     _tab(page, "Files")
-    with page.expect_download(timeout=60_000) as dl:
+    with page.expect_download(timeout=WAIT_MS) as dl:
         page.get_by_role("button", name="Download report (HTML)", exact=True).click()
     d = dl.value
     assert d.suggested_filename == f"report_{s.design.propellant}.html"
@@ -395,7 +401,7 @@ def test_report_download(ui):
     rep = s.view.report
     assert html.startswith("<!doctype html>") and "<script" not in html
     assert "Table 5" in html and "Table 7" in html and f"{rep['lambda']:.4f}" in html and "<svg" in html
-    with page.expect_download(timeout=60_000) as dl:
+    with page.expect_download(timeout=WAIT_MS) as dl:
         page.get_by_role("button", name="Download time histories (CSV)", exact=True).click()
     first = Path(dl.value.path()).read_text().splitlines()[0]
     assert first.startswith("t [s],altitude [m],downrange [m]")
@@ -414,12 +420,12 @@ def test_design_restored_after_reload(ui):
     box.fill("123.5")
     box.press("Enter")
     _until(lambda: s.design.h_LO == 123.5, what="the edit")
-    assert s.wait_idle(30)
+    assert s.wait_idle(WAIT_S)
     want, label, tab = s.design, s.design_label, s.tab_id
     # the address bar holds the design (a link that reopens it)
-    page.wait_for_function("() => window.location.search.includes('h_LO=123.5')", timeout=30_000)
+    page.wait_for_function("() => window.location.search.includes('h_LO=123.5')", timeout=WAIT_MS)
     page.reload()
-    page.wait_for_function("() => document.body.innerText.includes('λ =')", timeout=90_000)
+    page.wait_for_function("() => document.body.innerText.includes('λ =')", timeout=WAIT_MS)
     s2 = _until(lambda: next((x for x in app.sessions.values() if x is not s and x.tab_id), None),
                 what="the reloaded tab's session")
     assert s2.tab_id == tab
@@ -430,8 +436,9 @@ def test_design_restored_after_reload(ui):
     assert s2.design == prev
     # a link opens its design in a fresh tab
     other = page.context.browser.new_page(viewport={"width": W, "height": H})
+    other.set_default_timeout(WAIT_MS)
     other.goto(f"{app.url}/?{__import__('explorer.app.persist', fromlist=['x']).design_query(want)}")
-    other.wait_for_function("() => document.body.innerText.includes('λ =')", timeout=90_000)
+    other.wait_for_function("() => document.body.innerText.includes('λ =')", timeout=WAIT_MS)
     s3 = _until(lambda: next((x for x in app.sessions.values() if x not in (s, s2) and x.restore_note), None),
                 what="the linked tab")
     assert s3.design == want and "link" in s3.restore_note

@@ -24,6 +24,9 @@ CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
          "--disable-sync", "--no-first-run"]
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+#: the longest one wait may take on a loaded 2-core machine (software WebGL, wasm): a limit
+#: on waiting for the page's state, not a tolerance of the result
+WAIT_S = float(os.environ.get("LUNAR_ASCENT_BROWSER_WAIT_S", "300"))
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow,
               pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="needs Debian chromium at /usr/bin/chromium")]
@@ -58,18 +61,19 @@ def test_rerun_web_viewer_opens_recorded_session(browser, tmp_path):
     ARTIFACTS.mkdir(exist_ok=True)
     with LiveViewer("web", paths=[path]) as v:
         page = browser.new_page(viewport={"width": 1600, "height": 900})
+        page.set_default_timeout(WAIT_S * 1e3)
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(v.url, wait_until="load", timeout=60_000)
-        page.wait_for_selector("canvas", state="attached", timeout=60_000)
-        # the viewer streams the recording over gRPC-web, then lays it out (wasm, SwiftShader): give it time,
-        # and wait until the picture stops being a plain loading screen
+        page.goto(v.url, wait_until="load")
+        page.wait_for_selector("canvas", state="attached")
+        # the viewer streams the recording over gRPC-web, then lays it out (wasm, SwiftShader):
+        # poll screenshots until the picture stops being a plain loading screen
         variety, shot = 0, b""
-        t_end = time.monotonic() + 60
+        t_end = time.monotonic() + WAIT_S
         while time.monotonic() < t_end:
-            page.wait_for_timeout(2000)
+            page.wait_for_timeout(1000)  # poll interval
             try:
-                shot = page.screenshot(timeout=60_000)
+                shot = page.screenshot()
             except Exception:  # a busy software rasteriser may miss a frame: try again
                 continue
             variety = _png_variety(shot)
@@ -80,7 +84,7 @@ def test_rerun_web_viewer_opens_recorded_session(browser, tmp_path):
         t_end = time.monotonic() + (120 if os.environ.get("LUNAR_ASCENT_UPDATE_DOCS_IMG") == "1" else 3)
         while variety > 200 and time.monotonic() < t_end:
             page.wait_for_timeout(3000)
-            again = page.screenshot(timeout=60_000)
+            again = page.screenshot()
             if again == shot:
                 break
             shot = again

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -65,7 +66,7 @@ def _port_free(port: int) -> bool:
     return True
 
 
-def _start(args, tmp_path, pattern: str, timeout: float = 120.0):
+def _start(args, tmp_path, pattern: str, timeout: float = 300.0):  # a limit on a loaded machine, not a result
     env = dict(os.environ, CI="1", LUNAR_ASCENT_SESSIONS=str(tmp_path), LUNAR_ASCENT_OUT=str(tmp_path / "out"),
                PYTHONUNBUFFERED="1")
     p = subprocess.Popen([sys.executable, "-m", "explorer.cli", *args], stdout=subprocess.PIPE,
@@ -125,6 +126,28 @@ def test_explore_leaves_no_child_or_port(tmp_path, sig):
         ports = [int(m.group(1))] + [q for k in rerun for q in _cmd_ports(k)]
         assert len(ports) >= 3  # the explorer, rerun's gRPC and web-viewer ports
         _stop_and_check(p, ports, sig)
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
+def test_replay_opens_several_sessions_in_one_viewer(tmp_path):
+    """`replay A B` serves both recordings from one rerun server (one viewer to compare
+    runs), and SIGTERM still leaves nothing behind."""
+    from explorer.paths import example_sessions_dir
+
+    src = example_sessions_dir() / "example_lox-wax.rrd"
+    for name in ("run_a", "run_b"):
+        shutil.copyfile(src, tmp_path / f"{name}.rrd")
+    p, m, lines = _start(["replay", "run_a", "run_b"], tmp_path,
+                         r"replaying (.*): open http://127\.0\.0\.1:(\d+)/\?url=rerun%2Bhttp%3A%2F%2F127\.0\.0\.1%3A(\d+)")
+    try:
+        assert m.group(1) == "run_a.rrd, run_b.rrd"
+        rerun = [k for k in _children(p.pid) if b"rerun" in Path(f"/proc/{k}/cmdline").read_bytes()]
+        assert len(rerun) == 1  # one server for both
+        args = Path(f"/proc/{rerun[0]}/cmdline").read_bytes().split(b"\0")
+        assert [Path(a.decode()).name for a in args if a.endswith(b".rrd")] == ["run_a.rrd", "run_b.rrd"]
+        _stop_and_check(p, [int(m.group(2)), int(m.group(3))], signal.SIGTERM)
     finally:
         if p.poll() is None:
             p.kill()

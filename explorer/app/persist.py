@@ -64,7 +64,7 @@ def design_from_query(query: str) -> Design | None:
     return clip_to_bounds(Design.from_dict(d))
 
 
-def handshake(client, timeout: float = 30.0) -> dict:
+def handshake(client, timeout: float = 120.0) -> dict:
     """Ask the page for its tab id (made on first use, kept in the tab's session storage)
     and its address query: ``{"tab": str, "hash": str}`` (``hash``: ``location.search``).
 

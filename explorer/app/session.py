@@ -744,7 +744,7 @@ class ExplorerSession:
         self.w_files_msg.content = f"downloaded {name} ({len(data):,} bytes)"
 
     # ------------------------------------------------------------------ browser state
-    def restore_from_browser(self, timeout: float = 30.0) -> str:
+    def restore_from_browser(self, timeout: float = 120.0) -> str:
         """Ask the page for its tab id and address; restore the stored state or the linked
         design (:func:`explorer.app.persist.restore`), unless the user has already edited
         (the answer waits behind the page's first load). Returns what happened."""
