@@ -542,10 +542,26 @@ def test_sweep_one_variable_in_one_batch(session):
     assert len(data) == 5 and np.all((data[1] > data[2][np.isfinite(data[2])].min()) == res.feasible)
     assert session.run_sweep("t_co", points="1e9") is None and "Sweep not run" in session.plots.w_sw_msg.content
     assert session.run_sweep("nope") is None and "nope" in session.plots.w_sw_msg.content
+    # the design's own value is a sample; the narrow range buttons centre on it
+    d0 = session.design
+    assert d0.t_co in res.values and np.all(np.diff(res.values) > 0)
+    session.plots.w_sw_var.value = "L_g"
+    lo, hi = DESIGN_SPACE.bounds(d0.propellant)
+    i = DESIGN_SPACE.index("L_g")
+    r1 = session.set_sweep_range("±1 % around the design")
+    w = 0.01 * (hi[i] - lo[i])
+    assert r1.values[0] == pytest.approx(d0.L_g - w, rel=1e-10) and r1.values[-1] == pytest.approx(d0.L_g + w, rel=1e-10)
+    k = int(np.nonzero(r1.values == d0.L_g)[0][0])
+    assert r1.feasible[k] == bool(evaluate_design(d0).feasible[0]) == (session.view.reason == Reason.FEASIBLE)
+    assert session.set_sweep_range("Whole range").values[0] == lo[i] and session.plots.w_sw_from.value == ""
+    session.plots.w_sw_var.value = "t_co"
     before = session.design
-    session.run_sweep("t_co", points=61)
+    r61 = session.run_sweep("t_co", points=61)
+    k = r61.best_feasible()
+    assert r61.lam[k] == r61.lam[r61.feasible].max()
     session.apply_sweep_best()
-    assert session.wait_idle(30) and session.design != before and session.view.reason == Reason.FEASIBLE
+    assert session.wait_idle(30) and session.design == before.replace(t_co=float(r61.values[k]))
+    assert session.view.reason == Reason.FEASIBLE
 
 
 def test_two_sessions_are_independent(app):

@@ -33,7 +33,7 @@ from .compare import OVERLAYS, difference_markdown, overlay_data
 from .layout import PLOTS_WIDTH_PX
 from .quantities import BURN1, QUANTITIES, TIME_WINDOWS, quantity, window_mask
 from .readouts import lowest_text
-from .sweep import DEFAULT_POINTS, feasible_intervals, sweep_chart_data
+from .sweep import DEFAULT_POINTS, RANGES, feasible_intervals, sweep_chart_data
 
 __all__ = ["NONE", "PlotsPanel", "nice_range"]
 
@@ -153,6 +153,9 @@ class PlotsPanel:
             self.w_sw_points = gui.add_text("Points", str(DEFAULT_POINTS), hint="designs in the sweep (2 to 5000)")
             self.w_sw_from = gui.add_text("From", "", hint="empty: the variable's lower bound")
             self.w_sw_to = gui.add_text("To", "", hint="empty: the variable's upper bound")
+            self.w_sw_range = gui.add_button_group("Range", tuple(RANGES),
+                                                   hint="sets From and To (around the design's value) and runs")
+            self.w_sw_range.on_click(lambda e: session.set_sweep_range(e.target.value))
             self.w_sw_run = gui.add_button("Run sweep", color="blue")
             self.w_sw_run.on_click(lambda _: session.run_sweep())
             self.w_sw_msg = gui.add_markdown("*One batch evaluation of the designs: the current design with one "

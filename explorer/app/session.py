@@ -52,7 +52,7 @@ from .report import history_csv, report_html
 from .scene import CAMERA_PRESETS, COMPARE, DEFAULT_EXAGGERATION, EXAGGERATIONS, MOON, ROCKET, VIEWS, SceneView
 from .state import (DesignState, clip_to_bounds, default_design, default_design_note, own_preset, parse_number,
                     switch_propellant)
-from .sweep import DEFAULT_POINTS, sweep
+from .sweep import DEFAULT_POINTS, RANGES, range_around, sweep
 from .view import ViewData, compute_view, flight_state_at
 from .worker import LatestWorker
 
@@ -625,6 +625,18 @@ class ExplorerSession:
             pp.show_sweep(res)
         self.app.server.flush()
         return res
+
+    def set_sweep_range(self, choice: str):
+        """A Sweep-tab range button (:data:`explorer.app.sweep.RANGES`): From and To around
+        the design's value of the chosen variable (empty for the whole range), then run."""
+        pp = self.plots
+        share = RANGES[choice]
+        if share is None:
+            pp.w_sw_from.value = pp.w_sw_to.value = ""
+        else:
+            lo, hi = range_around(self.design, pp.w_sw_var.value, share)
+            pp.w_sw_from.value, pp.w_sw_to.value = f"{lo:.12g}", f"{hi:.12g}"
+        return self.run_sweep()
 
     def apply_sweep_best(self) -> None:
         res = self.sweep_result

@@ -19,10 +19,15 @@ from model.design import DESIGN_SPACE, Design
 from model.evaluate import evaluate
 from model.mission import DEFAULT_MISSION, Mission
 
-__all__ = ["DEFAULT_POINTS", "MAX_POINTS", "SweepResult", "feasible_intervals", "sweep", "sweep_chart_data"]
+__all__ = ["DEFAULT_POINTS", "MAX_POINTS", "RANGES", "SweepResult", "feasible_intervals", "range_around", "sweep",
+           "sweep_chart_data"]
 
 DEFAULT_POINTS = 300
 MAX_POINTS = 5000
+#: the Sweep tab's range buttons: label -> half-width as a share of the variable's bound range
+#: (None: the whole range). One variable alone keeps the orbit only in a narrow window around
+#: an optimum (the terminal tolerances are tight), so the narrow ranges are where the band shows.
+RANGES = {"Whole range": None, "±10 % around the design": 0.10, "±1 % around the design": 0.01}
 
 
 @dataclass
@@ -48,7 +53,8 @@ class SweepResult:
 def sweep(design: Design, name: str, lo: float | None = None, hi: float | None = None,
           points: int = DEFAULT_POINTS, mission: Mission = DEFAULT_MISSION) -> SweepResult:
     """Evaluate ``points`` designs: ``design`` with ``name`` from ``lo`` to ``hi`` (default
-    its bounds), in one batch. ValueError names a bad variable, range or count."""
+    its bounds), evenly spaced except that the sample nearest the design's own value is
+    that value, in one batch. ValueError names a bad variable, range or count."""
     try:
         i = DESIGN_SPACE.index(name)
     except KeyError as e:
@@ -62,6 +68,11 @@ def sweep(design: Design, name: str, lo: float | None = None, hi: float | None =
         raise ValueError(f"sweep range of {name} = [{lo:g}, {hi:g}] is not allowed; need "
                          f"{b_lo[i]:g} <= from < to <= {b_hi[i]:g}")
     vals = np.linspace(lo, hi, int(points))
+    cur = float(getattr(design, name))
+    if lo <= cur <= hi:
+        # the design itself is a point (its nearest sample moves onto it, at most half a step,
+        # so the order holds): a feasible design never shows an empty band for want of a sample
+        vals[int(np.argmin(np.abs(vals - cur)))] = cur
     x = np.repeat(design.to_array()[None, :], int(points), axis=0)
     x[:, i] = vals
     t0 = time.perf_counter()
@@ -70,6 +81,18 @@ def sweep(design: Design, name: str, lo: float | None = None, hi: float | None =
     return SweepResult(design=design, name=name, values=vals, lam=np.asarray(ev.lam, float),
                        feasible=np.asarray(ev.feasible, bool), cost=np.asarray(ev.cost, float),
                        reason=np.asarray(ev.reason, int), wall_s=wall)
+
+
+def range_around(design: Design, name: str, share: float | None) -> tuple[float, float]:
+    """[from, to] of the sweep of ``name``: its bounds (``share`` None), else the design's
+    value +- ``share`` of the bound range, clipped into the bounds."""
+    i = DESIGN_SPACE.index(name)
+    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant)
+    lo, hi = float(b_lo[i]), float(b_hi[i])
+    if share is None:
+        return lo, hi
+    c, w = float(getattr(design, name)), float(share) * (hi - lo)
+    return max(lo, c - w), min(hi, c + w)
 
 
 def feasible_intervals(res: SweepResult) -> list[tuple[float, float]]:
