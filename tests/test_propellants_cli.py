@@ -305,8 +305,9 @@ def test_shared_option_serves_explore_sessions_and_repeated_use(user_cache, tmp_
     f = peroxide85(tmp_path, name="h2o2-85-opt")
     args = build_parser().parse_args(["explore", "--propellant", str(f), "--port", "0"])
     assert args.propellant == "h2o2-85-opt"
-    with pytest.raises(ValueError, match="no preset design for this pair.*--design FILE"):
-        opening_design(args)  # the copy has no paper_pair and no shipped optimum
+    # the copy has no paper_pair and no shipped optimum: the explorer opens it on a borrowed
+    # preset and says so (explorer.app.state.fallback_design; tests/test_explorer.py)
+    assert opening_design(args) == (None, "", "h2o2-85-opt")
     args = build_parser().parse_args(["explore", "--propellant", str(f), "--design", str(design_file)])
     design, _, prop = opening_design(args)
     assert prop == design.propellant == "h2o2-85-opt"
