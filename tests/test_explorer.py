@@ -210,7 +210,7 @@ def test_a_user_pair_without_a_preset_gets_a_borrowed_default_everywhere(user_ca
     """Issue 15's gap in the explorer: a registered pair with no preset of its own opens,
     switches and compares on the best shipped preset flown with it, with a note."""
     pytest.importorskip("cea")
-    from explorer.app.optimise_panel import add_optimise_panel
+    from explorer.app.optimise_panel import optimise_hook
     from explorer.cli import explore as cmd_explore
 
     f, name = _user_pair(tmp_path)
@@ -241,11 +241,12 @@ def test_a_user_pair_without_a_preset_gets_a_borrowed_default_everywhere(user_ca
         assert s.wait_idle(120) and s.errors == []
         assert s.design == d and s.design_label == label and "no preset" in s.controls.w_note.content
         assert name in s.w_prop.options and name in s.w_pairs and s.view.design == d
-        panel = add_optimise_panel(s.gui, s, sessions_dir=tmp_path / "sessions", live_viewer=False)
+        panel = optimise_hook(s, sessions_dir=tmp_path / "sessions", live_viewer=False)
         assert name in panel.w_prop.options and panel.w_prop.value == name
         # switching to it from a shipped pair loads the same borrowed design; the compare view draws it
         s.switch_propellant_to("lox-wax")
         assert s.wait_idle(60) and s.design_label == "ours-lox-wax"
+        assert panel.w_prop.value == "lox-wax"  # the Optimise tab follows the pair being designed
         s.state.by_propellant.pop(name)  # as if this tab had never used the pair
         for p, cb in s.w_pairs.items():
             cb.value = p in ("lox-wax", name)

@@ -444,6 +444,9 @@ class ExplorerSession:
         ``keep`` the current variables (``a`` rescaled)."""
         opt, opt_name = default_design(p, self.mission)
         borrowed = own_preset(p) is None  # a user's pair: the default is another pair's preset (note says which)
+        panel = getattr(self, "optimise_panel", None)
+        if panel is not None and not panel.running and p in panel.w_prop.options:
+            panel.w_prop.value = p  # the Optimise tab's next run is for the pair being designed
         if keep:
             self.set_design(switch_propellant(self.design, p), label=f"{self.design_label or 'custom'} on {p}")
             hint = ("it has no preset of its own; the Optimise tab finds its optimum" if borrowed
