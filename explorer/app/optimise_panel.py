@@ -144,7 +144,7 @@ class OptimisePanel:
         self._set_defaults()
         self.refresh_sessions()
         self.w_alg.on_update(lambda _: self._set_defaults())
-        self.w_prop.on_update(lambda _: self._update_estimate())
+        self.w_prop.on_update(lambda _: self._on_propellant())
         self.w_particles.on_update(lambda _: self._validate())
         self.w_iterations.on_update(lambda _: self._validate())
         self.w_seed.on_update(lambda _: self._validate())
@@ -196,6 +196,14 @@ class OptimisePanel:
     def _validate(self) -> None:
         self._read()
         self._update_estimate()
+
+    def _on_propellant(self) -> None:
+        """The estimate uses the chosen pair's own measured speed (once per pair and process)."""
+        with _rate_lock:
+            self.rate = _rates.get(self.w_prop.value)
+        self._update_estimate()
+        if self.rate is None:
+            threading.Thread(target=self._measure_rate, name="optimise-rate", daemon=True).start()
 
     def _measure_rate(self) -> None:
         try:
