@@ -352,17 +352,15 @@ class ExplorerSession:
         self.set_design(self.best_design, label=BEST)
 
     def undo(self) -> None:
-        if not self.state.undo():
-            self._message("nothing to undo")
-            return
-        self._message("")
-        self._frame_next = True
-        self._sync_widgets()
-        self.request()
+        self._history_step(self.state.undo, "undo")
 
     def redo(self) -> None:
-        if not self.state.redo():
-            self._message("nothing to redo")
+        self._history_step(self.state.redo, "redo")
+
+    def _history_step(self, step: Callable[[], bool], what: str) -> None:
+        """One undo or redo step (``step`` is the state's), then the widgets and a redraw."""
+        if not step():
+            self._message(f"nothing to {what}")
             return
         self._message("")
         self._frame_next = True
