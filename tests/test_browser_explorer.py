@@ -15,7 +15,8 @@ animation frames), not fixed sleeps.
 * the live-viewer link is the same across two runs (one viewer, one recording per run);
 * compare (pin A, edit B) and the one-variable sweep;
 * the report download (a self-contained HTML file);
-* the design and its undo history restored after a reload.
+* the design and its undo history restored after a reload;
+* a payload typed into the Mission tab changes the page's lambda and m_0 (issue 12).
 
 Screenshots of every tab go to ``test-artifacts/explorer_*.png``; with
 ``LUNAR_ASCENT_UPDATE_DOCS_IMG=1`` they also refresh ``docs/img/`` (docs/explorer.md).
@@ -446,3 +447,29 @@ def test_design_restored_after_reload(ui):
     assert not [e for e in errors if "panic" in e.lower()], errors
     for x in list(app.sessions.values()):
         assert x.errors == [], x.errors
+
+
+def test_mission_tab_payload_changes_lambda_and_m0(ui):
+    """Issue 12 in the issue-14 page: a payload typed into the Mission tab gives the page
+    the lambda and m_0 of the design flown on the new mission (one mechanism:
+    ExplorerSession.set_mission), and the headline stays pinned above it."""
+    from model.mission_file import mission_from_keys
+
+    app, page, _, errors = ui
+    s = _until(lambda: next((x for x in app.sessions.values() if x.tab_id), None)
+               if len(app.sessions) == 1 else None, what="the page's one session")
+    assert s.wait_idle(WAIT_S)
+    before = evaluate_design(s.design, s.mission).report(0)
+    page.wait_for_function("t => document.body.innerText.includes(t)", arg=f"λ = {before['lambda']:.4f}")
+    _tab(page, "Mission")
+    box = page.get_by_label("Payload [kg]")
+    box.fill("300")
+    box.press("Enter")
+    _until(lambda: s.mission.payload == 300.0, what="the mission")
+    assert s.wait_idle(WAIT_S) and s.mission == mission_from_keys({"payload-kg": 300.0})
+    rep = evaluate_design(s.design, s.mission).report(0)
+    assert rep["lambda"] != before["lambda"] and rep["m_0"] < before["m_0"]
+    page.wait_for_function("t => document.body.innerText.includes(t)", arg=f"λ = {rep['lambda']:.4f}")
+    assert f"{rep['m_0']:,.1f} kg" in page.locator(".la-headline").inner_text()
+    _shot(page, "mission")
+    assert s.errors == [] and not [e for e in errors if "panic" in e.lower()]

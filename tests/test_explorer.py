@@ -703,6 +703,11 @@ def test_mission_panel_payload_and_orbit_change_the_evaluation(session):
     it = DESIGN_SPACE.index("t_co")
     assert session.w_sliders["t_co"].max == pytest.approx(DESIGN_SPACE.bounds("lox-wax", m)[1][it])
     assert session.w_sliders["t_co"].max > 4000.0
+    # one mechanism (session.set_mission): the design state and the number boxes take the
+    # mission's bounds too, and a t_co beyond a later, tighter bound is clipped
+    assert session.state.mission == m
+    assert session.controls.apply_box("t_co", "4100") and session.design.t_co == 4100.0
+    assert session.wait_idle(30)
     ring = np.linalg.norm(scene.target_orbit_ring(m, scene.RING_POINTS), axis=1) - m.R_moon
     assert ring.max() == pytest.approx(1630e3) and ring.min() == pytest.approx(100e3)
     assert session.scene_view.mission == m
@@ -722,4 +727,7 @@ def test_mission_panel_payload_and_orbit_change_the_evaluation(session):
     panel.w_file.value = "orbit-50km"
     assert session.wait_idle(30)
     assert session.mission == mission_from_keys({"orbit-km": 50})
+    hi = DESIGN_SPACE.bounds("lox-wax", session.mission)[1][it]
+    assert session.design.t_co == hi < 4100.0 and session.w_sliders["t_co"].max == hi
+    assert session.design_label == "t_co clipped to the mission's bound"
     assert session.errors == []

@@ -55,7 +55,7 @@ class DesignControls:
         self.w_note = gui.add_html("")
         self.sliders, self.boxes, self.msgs, self.forms = {}, {}, {}, {}
         self._shown = design  # the design the widgets show
-        lo, hi = DESIGN_SPACE.bounds(design.propellant)
+        lo, hi = DESIGN_SPACE.bounds(design.propellant, session.mission)
         for group, title in (("motor", "Motor (x_HRM)"), ("trajectory", "Trajectory (x_flight)")):
             with gui.add_folder(title):
                 for i, var in enumerate(DESIGN_SPACE.variables):
@@ -94,7 +94,7 @@ class DesignControls:
                 self.message(name, "")
                 return
             try:
-                v = parse_value(name, text, self.session.design.propellant)
+                v = parse_value(name, text, self.session.design.propellant, self.session.mission)
             except ValueError as e:
                 self.message(name, f"{e}", error=True)
                 return
@@ -108,7 +108,7 @@ class DesignControls:
         box = self.boxes[name]
         text = box.value if text is None else text
         try:
-            v = parse_value(name, text, s.design.propellant)
+            v = parse_value(name, text, s.design.propellant, s.mission)
         except ValueError as e:
             self.message(name, str(e), error=True)
             self.sync_box(name)  # the box shows the value the design holds
@@ -140,9 +140,9 @@ class DesignControls:
             s._syncing = prev
 
     def sync(self, design: Design) -> None:
-        """Push ``design`` into every widget (bounds follow the propellant); a refusal
-        shown under a box goes once the design changed."""
-        lo, hi = DESIGN_SPACE.bounds(design.propellant)
+        """Push ``design`` into every widget (bounds follow the propellant and the tab's
+        mission); a refusal shown under a box goes once the design changed."""
+        lo, hi = DESIGN_SPACE.bounds(design.propellant, self.session.mission)
         if self.w_prop.value != design.propellant:
             self.w_prop.value = design.propellant
         for i, n in enumerate(DESIGN_SPACE.names):

@@ -7,14 +7,13 @@ is redrawn, the t_co slider follows the mission's bounds, and the Optimise panel
 run (and its rerun stream, ring included) uses it. A value the mission refuses leaves the
 mission as it was and shows the error (key, value, what is allowed).
 
-The panel touches the tab only through ``session.mission``, ``session.scene_view.set_mission``,
-``session.state.mission``, ``session.w_sliders`` and ``session.request()``.
+The panel touches the tab only through ``session.mission`` (read) and
+``session.set_mission`` (the tab's one way to change its mission).
 """
 from __future__ import annotations
 
 import logging
 
-from model.design import DESIGN_SPACE
 from model.mission import Mission, MissionError
 from model.mission_file import keys_from_mission, list_missions, load, mission_from_keys
 
@@ -30,24 +29,10 @@ CURRENT = "(this tab's mission)"
 
 
 def set_session_mission(session, mission: Mission) -> None:
-    """Fly the tab's design for ``mission``: evaluations, readouts, the target ring, the
-    t_co slider's bound and the Optimise panel's runs use it from now on."""
-    session.mission = mission
-    state = getattr(session, "state", None)
-    if state is not None:
-        state.mission = mission
-    sv = getattr(session, "scene_view", None)
-    if sv is not None and hasattr(sv, "set_mission"):
-        sv.set_mission(mission)
-    sliders = getattr(session, "w_sliders", {})
-    if "t_co" in sliders:
-        it = DESIGN_SPACE.index("t_co")
-        hi = float(DESIGN_SPACE.bounds(session.design.propellant, mission)[1][it])
-        sliders["t_co"].max = hi
-        if session.design.t_co > hi:
-            session.set_design(session.design.replace(t_co=hi), label="t_co clipped to the mission's bound")
-            return
-    session.request()
+    """Fly the tab's design for ``mission``: :meth:`explorer.app.session.ExplorerSession.set_mission`,
+    the tab's one way to change its mission (evaluations, readouts, the target ring, the
+    design-space bounds and the Optimise tab's runs follow)."""
+    session.set_mission(mission)
 
 
 class MissionPanel:

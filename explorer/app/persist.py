@@ -43,7 +43,7 @@ def design_query(design: Design) -> str:
                                   + [(n, repr(float(getattr(design, n)))) for n in DESIGN_SPACE.names])
 
 
-def design_from_query(query: str) -> Design | None:
+def design_from_query(query: str, mission=None) -> Design | None:
     """The design in an address query (None when it holds none; other parameters are
     ignored); ValueError names a missing or bad variable."""
     frag = query[1:] if query[:1] in ("#", "?") else query
@@ -61,7 +61,7 @@ def design_from_query(query: str) -> Design | None:
             d[n] = float(q[n])
         except ValueError:
             raise ValueError(f"the link's {n} = {q[n]!r} is not a number") from None
-    return clip_to_bounds(Design.from_dict(d))
+    return clip_to_bounds(Design.from_dict(d), mission)
 
 
 def handshake(client, timeout: float = 120.0) -> dict:
@@ -98,29 +98,30 @@ def handshake(client, timeout: float = 120.0) -> dict:
     return out
 
 
-def restore(saved: str | None, query: str) -> tuple[DesignState | None, str]:
+def restore(saved: str | None, query: str, mission=None) -> tuple[DesignState | None, str]:
     """The state to open a tab on: (state or None for the default, what happened).
 
     ``saved``: the tab's stored state (JSON or None); ``query``: the address query.
     A stored state whose design the address repeats is restored whole (undo and redo
     included); a different design in the address (a link pasted into the tab) opens on
-    top of it as a new undo step; either alone is used; unreadable data is ignored."""
+    top of it as a new undo step; either alone is used; unreadable data is ignored.
+    Designs are clipped into the bounds of ``mission`` (the tab's; default Table 3)."""
     st = None
     note = ""
     if saved:
         try:
-            st = DesignState.from_dict(json.loads(saved))
+            st = DesignState.from_dict(json.loads(saved), mission)
             note = "restored this tab's design and undo history"
         except (ValueError, KeyError, TypeError) as e:
             log.warning("ignoring a stored explorer state: %s", e)
             note = f"the stored design could not be read ({e}); opened the default"
     try:
-        linked = design_from_query(query)
+        linked = design_from_query(query, mission)
     except ValueError as e:
         return st, f"the link's design could not be read: {e}"
     if linked is not None and (st is None or linked != st.design):
         if st is None:
-            st = DesignState(linked, "from link")
+            st = DesignState(linked, "from link", mission)
         else:
             st.set_design(linked, "from link")
         note = "opened the design in the link"

@@ -190,7 +190,7 @@ def report_html(vd: ViewData, label: str, propellant_label: str, link: str | Non
         parts.append(f"<tr><td>{e(n)}</td><td class='num'>{e(vt)}</td><td>{e(lt)}</td><td>{mark}</td><td>{e(why)}</td></tr>")
     parts.append("</table></div></div><h2>Design variables</h2><table><tr><th>variable</th><th>value</th><th>unit</th>"
                  "<th>bounds</th><th>meaning</th></tr>")
-    lo, hi = DESIGN_SPACE.bounds(vd.design.propellant)
+    lo, hi = DESIGN_SPACE.bounds(vd.design.propellant, m)
     for i, v in enumerate(DESIGN_SPACE.variables):
         parts.append(f"<tr><td>{e(v.symbol)}</td><td class='num'>{getattr(vd.design, v.name):.6g}</td><td>{e(v.unit)}</td>"
                      f"<td class='num'>{lo[i]:g} – {hi[i]:g}</td><td>{e(v.description)}</td></tr>")

@@ -91,7 +91,7 @@ class ExplorerSession:
         self.client = client
         self.mission: Mission = app.mission
         d0, label0 = (design, design_label) if design is not None else default_design(app.propellant, self.mission)
-        self.state = DesignState(d0, label0)
+        self.state = DesignState(d0, label0, self.mission)
         self.best_design: Design | None = None
         self.best_info = ""
         self.view: ViewData | None = None
@@ -446,7 +446,7 @@ class ExplorerSession:
         if panel is not None and not panel.running and p in panel.w_prop.options:
             panel.w_prop.value = p  # the Optimise tab's next run is for the pair being designed
         if keep:
-            self.set_design(switch_propellant(self.design, p), label=f"{self.design_label or 'custom'} on {p}")
+            self.set_design(switch_propellant(self.design, p, self.mission), label=f"{self.design_label or 'custom'} on {p}")
             hint = ("it has no preset of its own; the Optimise tab finds its optimum" if borrowed
                     else f"its optimum is the preset {opt_name}")
             self.controls.note(html.escape(f"kept your variables on {p}; {hint}"))
@@ -457,14 +457,25 @@ class ExplorerSession:
 
     # ------------------------------------------------------------------ mission
     def set_mission(self, mission: Mission) -> None:
-        """Fly every design of this tab on ``mission``: readouts, charts, the comparison,
-        the sweep and the target ring follow (the next redraw)."""
-        self.mission = mission
+        """Fly every design of this tab on ``mission`` (the one mechanism: the Mission tab,
+        :func:`explorer.app.mission_panel.set_session_mission`, calls this): evaluations,
+        readouts, charts, the comparison, the sweep, the target ring, the design-space
+        bounds (the t_co slider; a t_co beyond the new bound is clipped, one undo step)
+        and the Optimise tab's next run follow."""
+        with self.state.lock:
+            self.mission = mission
+            self.state.mission = mission
         with self._cache_lock:
             self._cache.clear()
         self.scene_view.set_mission(mission)
         if self.sweep_result is not None:
             self.plots.sweep_message("The mission changed: run the sweep again.")
+        it = DESIGN_SPACE.index("t_co")
+        hi = float(DESIGN_SPACE.bounds(self.design.propellant, mission)[1][it])
+        if self.design.t_co > hi:
+            self.set_design(self.design.replace(t_co=hi), label="t_co clipped to the mission's bound")
+            return
+        self._sync_widgets()  # the sliders' bounds follow the mission
         self.request()
 
     # ------------------------------------------------------------------ redraw
@@ -635,7 +646,7 @@ class ExplorerSession:
         if share is None:
             pp.w_sw_from.value = pp.w_sw_to.value = ""
         else:
-            lo, hi = range_around(self.design, pp.w_sw_var.value, share)
+            lo, hi = range_around(self.design, pp.w_sw_var.value, share, self.mission)
             pp.w_sw_from.value, pp.w_sw_to.value = f"{lo:.12g}", f"{hi:.12g}"
         return self.run_sweep()
 
@@ -766,7 +777,7 @@ class ExplorerSession:
         hs = persist.handshake(self.client, timeout=timeout)
         tab = hs.get("tab")
         saved = self.client.local_storage.get_item(persist.STATE_KEY + tab, timeout=timeout) if tab else None
-        st, note = persist.restore(saved, hs.get("hash", ""))
+        st, note = persist.restore(saved, hs.get("hash", ""), self.mission)
         with self.state.lock:
             untouched = not self.state.undo_stack and self.state.design == self.state.start
             if st is not None and untouched:

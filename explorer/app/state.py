@@ -82,9 +82,9 @@ def _fallback(propellant: str, cea_key: str, mission: Mission) -> tuple[Design, 
     cands: list[tuple[Design, str, str]] = []
     for n in names:
         d = get_preset(n)
-        kept = clip_to_bounds(Design.from_dict({**d.to_dict(), "propellant": propellant}))
+        kept = clip_to_bounds(Design.from_dict({**d.to_dict(), "propellant": propellant}), mission)
         for e, how in ((kept, "a kept" if kept.a == d.a else "a clipped into its range"),
-                       (switch_propellant(d, propellant), "a moved to the same place in its range")):
+                       (switch_propellant(d, propellant, mission), "a moved to the same place in its range")):
             if all(e != c[0] for c in cands):
                 cands.append((e, n, how))
     ev = evaluate(np.stack([c[0].to_array() for c in cands]), propellant, mission)
@@ -93,7 +93,7 @@ def _fallback(propellant: str, cea_key: str, mission: Mission) -> tuple[Design, 
     i = int(np.lexsort((np.arange(len(cands)), key, ~feas))[0])  # feasible first, then the key, then order
     d, name, how = cands[i]
     flies = (f"λ = {ev.lam[i]:.4f}, feasible" if feas[i] else
-             f"none is feasible; this one has the lowest cost, λ = {ev.lam[i]:.4f}: {reason_text(int(ev.reason[i]))}")
+             f"none is feasible; this one has the lowest cost, λ = {ev.lam[i]:.4f}: {reason_text(int(ev.reason[i]), mission)}")
     note = (f"{propellant} has no preset of its own: opened on {name}'s variables ({how}), the best of the "
             f"{len(names)} shipped presets flown with {propellant} ({flies}). The Optimise tab finds its own optimum.")
     return d, f"{name} on {propellant}", note
@@ -137,7 +137,7 @@ def clip_to_bounds(design: Design, mission=None) -> Design:
     return Design.from_array(x, design.propellant)
 
 
-def switch_propellant(design: Design, propellant: str) -> Design:
+def switch_propellant(design: Design, propellant: str, mission: Mission | None = None) -> Design:
     """Same design for another propellant: every variable kept except ``a``, which keeps its
     relative position in the propellant's range (the two `a` ranges barely overlap)."""
     if propellant not in PROPELLANTS:
@@ -147,7 +147,7 @@ def switch_propellant(design: Design, propellant: str) -> Design:
     u = min(max((design.a - lo0) / (hi0 - lo0), 0.0), 1.0)
     d = design.to_dict()
     d.update(propellant=propellant, a=lo1 + u * (hi1 - lo1))
-    return clip_to_bounds(Design.from_dict(d))
+    return clip_to_bounds(Design.from_dict(d), mission)
 
 
 def parse_number(text) -> float:
@@ -169,13 +169,13 @@ def parse_number(text) -> float:
     return v
 
 
-def parse_value(name: str, text: str, propellant: str) -> float:
+def parse_value(name: str, text: str, propellant: str, mission: Mission | None = None) -> float:
     """Exact-entry parser: ``text`` (:func:`parse_number`) as the value of variable
-    ``name``, within its bounds.
+    ``name``, within its bounds (those of ``mission``; default Table 3).
 
     Raises ValueError naming the variable, the value and the allowed range."""
     i = DESIGN_SPACE.index(name)
-    lo, hi = DESIGN_SPACE.bounds(propellant)
+    lo, hi = DESIGN_SPACE.bounds(propellant, mission)
     unit = DESIGN_SPACE.variables[i].unit
     u = "" if unit == "-" else f" {unit}"
     try:
@@ -195,9 +195,11 @@ class DesignState:
     a drag (changes of one variable within :data:`UNDO_MERGE_S`) is one step. Each step
     keeps its design's label, so after an undo the label names the design restored."""
 
-    def __init__(self, design: Design, label: str = ""):
+    def __init__(self, design: Design, label: str = "", mission: Mission | None = None):
         self.lock = threading.RLock()
-        self.design: Design = clip_to_bounds(design)
+        #: whose design-space bounds apply (None: Table 3); the session keeps it equal to its mission
+        self.mission = mission
+        self.design: Design = clip_to_bounds(design, mission)
         self.label = label
         self.start = self.design
         self.start_label = label
@@ -205,7 +207,6 @@ class DesignState:
         #: (design, label, variable name or None, monotonic time) of each earlier state
         self.undo_stack: deque[tuple[Design, str, str | None, float]] = deque(maxlen=UNDO_DEPTH)
         self.redo_stack: deque[tuple[Design, str]] = deque(maxlen=UNDO_DEPTH)
-        self.mission = None  #: whose design-space bounds apply (None: Table 3; the Mission panel sets it)
 
     def _push_undo(self, name: str | None) -> None:
         now = time.monotonic()
@@ -279,18 +280,18 @@ class DesignState:
                     "redo": [[d.to_dict(), lab] for d, lab in list(self.redo_stack)[-depth:]]}
 
     @classmethod
-    def from_dict(cls, data: dict) -> "DesignState":
+    def from_dict(cls, data: dict, mission: Mission | None = None) -> "DesignState":
         """Inverse of :meth:`to_dict`; ValueError names what is wrong (a design outside
-        the bounds is clipped, an unknown propellant refused)."""
+        the bounds of ``mission``, default Table 3, is clipped; an unknown propellant refused)."""
         if not isinstance(data, dict) or data.get("format") != STATE_FORMAT:
             raise ValueError(f"saved state format = {data.get('format') if isinstance(data, dict) else data!r}; "
                              f"allowed: {STATE_FORMAT}")
-        st = cls(Design.from_dict(data["start"]), str(data.get("start_label", "")))
+        st = cls(Design.from_dict(data["start"]), str(data.get("start_label", "")), mission)
         for d, lab in data.get("undo", []):
-            st.undo_stack.append((clip_to_bounds(Design.from_dict(d)), str(lab), None, -math.inf))
+            st.undo_stack.append((clip_to_bounds(Design.from_dict(d), mission), str(lab), None, -math.inf))
         for d, lab in data.get("redo", []):
-            st.redo_stack.append((clip_to_bounds(Design.from_dict(d)), str(lab)))
-        st._set(clip_to_bounds(Design.from_dict(data["design"])), str(data.get("label", "")))
+            st.redo_stack.append((clip_to_bounds(Design.from_dict(d), mission), str(lab)))
+        st._set(clip_to_bounds(Design.from_dict(data["design"]), mission), str(data.get("label", "")))
         for d, _, _, _ in st.undo_stack:
             st.by_propellant.setdefault(d.propellant, d)
         st.by_propellant[st.design.propellant] = st.design

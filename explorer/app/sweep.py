@@ -53,13 +53,13 @@ class SweepResult:
 def sweep(design: Design, name: str, lo: float | None = None, hi: float | None = None,
           points: int = DEFAULT_POINTS, mission: Mission = DEFAULT_MISSION) -> SweepResult:
     """Evaluate ``points`` designs: ``design`` with ``name`` from ``lo`` to ``hi`` (default
-    its bounds), evenly spaced except that the sample nearest the design's own value is
+    its bounds for ``mission``), evenly spaced except that the sample nearest the design's own value is
     that value, in one batch. ValueError names a bad variable, range or count."""
     try:
         i = DESIGN_SPACE.index(name)
     except KeyError as e:
         raise ValueError(str(e).strip('"')) from None
-    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant)
+    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant, mission)
     lo = float(b_lo[i]) if lo is None else float(lo)
     hi = float(b_hi[i]) if hi is None else float(hi)
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 2 <= points <= MAX_POINTS:
@@ -83,11 +83,13 @@ def sweep(design: Design, name: str, lo: float | None = None, hi: float | None =
                        reason=np.asarray(ev.reason, int), wall_s=wall)
 
 
-def range_around(design: Design, name: str, share: float | None) -> tuple[float, float]:
-    """[from, to] of the sweep of ``name``: its bounds (``share`` None), else the design's
-    value +- ``share`` of the bound range, clipped into the bounds."""
+def range_around(design: Design, name: str, share: float | None,
+                 mission: Mission | None = None) -> tuple[float, float]:
+    """[from, to] of the sweep of ``name``: its bounds (those of ``mission``; default
+    Table 3) when ``share`` is None, else the design's value +- ``share`` of the bound
+    range, clipped into the bounds."""
     i = DESIGN_SPACE.index(name)
-    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant)
+    b_lo, b_hi = DESIGN_SPACE.bounds(design.propellant, mission)
     lo, hi = float(b_lo[i]), float(b_hi[i])
     if share is None:
         return lo, hi

@@ -59,7 +59,7 @@ def run(args) -> int:
 
     # Warm the model up (JIT and table loads) before anyone connects, so the first
     # slider move is as fast as the rest.
-    evaluate_design(design if design is not None else default_design(prop)[0], mission=mission)
+    evaluate_design(design if design is not None else default_design(prop, mission)[0], mission=mission)
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
                       sessions_dirs=args.sessions_dirs, mission=mission)
     from explorer.app.optimise_panel import install_optimise_panel
