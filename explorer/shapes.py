@@ -6,7 +6,9 @@ spin axis, the launch site on the +x axis at the mission's latitude.
 shipped optima coast a few metres above the surface, so drawn to scale the ascent hugs
 the limb. Both draw every altitude ``k`` times higher, ``r_drawn = (R + k h) r_hat``
 (:func:`exaggerate`; the Moon and the downrange stay to scale), ``k`` =
-:data:`DEFAULT_EXAGGERATION`, and say so in their legend or view name."""
+:func:`default_exaggeration` of the mission (:data:`DEFAULT_EXAGGERATION` for the paper's
+100 km orbit, less for high targets, which need none), and say so in their legend or view
+name."""
 from __future__ import annotations
 
 import math
@@ -15,10 +17,28 @@ import numpy as np
 
 from model.mission import Mission
 
-__all__ = ["DEFAULT_EXAGGERATION", "exaggerate", "launch_site", "orbit_normal", "target_orbit_ring"]
+__all__ = ["DEFAULT_EXAGGERATION", "default_exaggeration", "exaggerate", "launch_site", "orbit_normal",
+           "target_orbit_ring"]
 
 #: altitudes of the ascent views are drawn this many times higher (see the module docstring)
 DEFAULT_EXAGGERATION = 10.0
+#: the scales :func:`default_exaggeration` chooses from, largest first
+DEFAULT_EXAGGERATIONS = (DEFAULT_EXAGGERATION, 5.0, 1.0)
+#: ... so that the target's highest point is drawn at most this share of the Moon's radius up
+MAX_DRAWN_ALTITUDE_SHARE = 0.6
+
+
+def default_exaggeration(mission: Mission) -> float:
+    """The altitude scale of the ascent views for ``mission``: the largest of
+    :data:`DEFAULT_EXAGGERATIONS` that draws the target's highest point (its apoapsis) at
+    most :data:`MAX_DRAWN_ALTITUDE_SHARE` of the Moon's radius above the surface, else 1
+    (true scale). The paper's 100 km orbit keeps x10; a 200 km one gets x5; a 1,630 km
+    apoapsis is drawn to scale (x10 would put it 16,000 km up and shrink the Moon to a dot)."""
+    h = max(mission.h_target, mission.h_target_apoapsis or 0.0)
+    for k in DEFAULT_EXAGGERATIONS:
+        if k * h <= MAX_DRAWN_ALTITUDE_SHARE * mission.R_moon:
+            return float(k)
+    return 1.0
 
 
 def exaggerate(points_m: np.ndarray, mission: Mission, k: float = DEFAULT_EXAGGERATION) -> np.ndarray:

@@ -656,7 +656,12 @@ def test_flown_history_stops_at_the_surface():
 
 
 def test_scene_helpers():
+    from explorer.shapes import default_exaggeration
+
     m = DEFAULT_MISSION
+    assert default_exaggeration(m) == 10.0  # the paper's 100 km: x10
+    assert default_exaggeration(Mission(h_target=200e3)) == 5.0
+    assert default_exaggeration(Mission(h_target=100e3, h_target_apoapsis=1630e3)) == 1.0
     p = np.array([[m.R_moon + 1000.0, 0.0, 0.0]])
     np.testing.assert_allclose(scene.exaggerate(p, m, 10.0), [[(m.R_moon + 10_000.0) / scene.MOON_UNIT_M, 0, 0]])
     np.testing.assert_allclose(scene.orbit_normal(Mission(inclination_target_deg=90.0)), [0.0, -1.0, 0.0], atol=1e-12)
@@ -711,6 +716,9 @@ def test_mission_panel_payload_and_orbit_change_the_evaluation(session):
     ring = np.linalg.norm(scene.target_orbit_ring(m, scene.RING_POINTS), axis=1) - m.R_moon
     assert ring.max() == pytest.approx(1630e3) and ring.min() == pytest.approx(100e3)
     assert session.scene_view.mission == m
+    # the altitude scale follows the target (x10 would put the apoapsis 16,000 km up)
+    assert session.scene_view.exaggeration == 1.0 and session.w_exag.value.startswith("true scale")
+    assert "altitudes to scale" in session.w_legend.content
     # the site: the inclination follows |latitude|; a limit shows in the constraints
     panel.w_lat.value = 20.0
     panel.w_clear.value = 2000.0

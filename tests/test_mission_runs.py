@@ -178,7 +178,10 @@ def test_the_rerun_stream_draws_the_missions_ring(tmp_path):
     strips = [s for b in batch for col in b.schema.names if col.endswith("strips") for s in b.column(col).to_pylist()
               if s]
     pts = np.array([p for s in strips for p in s[0]], float)  # km
-    alt = np.linalg.norm(pts, axis=1) - m.R_moon / 1e3
+    # the rerun scene draws altitudes exaggerated as the explorer does (issue 14, explorer.shapes)
+    k = rec.streamer.exaggeration
+    assert k == 1.0  # a high ellipse is drawn to scale (explorer.shapes.default_exaggeration)
+    alt = (np.linalg.norm(pts, axis=1) - m.R_moon / 1e3) / k
     assert alt.min() == pytest.approx(100.0, abs=0.5) and alt.max() == pytest.approx(1630.0, abs=0.5)
 
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from model.mission import Mission
 
-from ..shapes import DEFAULT_EXAGGERATION, exaggerate as _exaggerate_m, orbit_normal, target_orbit_ring
+from ..shapes import DEFAULT_EXAGGERATION, default_exaggeration, exaggerate as _exaggerate_m, orbit_normal, target_orbit_ring
 from ..style import phase_colors
 from .view import ViewData
 
@@ -88,7 +88,7 @@ class SceneView:
         self.handles: dict[str, object] = {}
         self._rocket_key = None
         self._framed_L: float | None = None
-        self.exaggeration = DEFAULT_EXAGGERATION
+        self.exaggeration = default_exaggeration(mission)
         self.preset = WHOLE_VIEW
         self.view = ROCKET
         self._arc_drawn: np.ndarray | None = None

@@ -49,7 +49,8 @@ from .layout import STYLE_SHEET
 from .mission_panel import MissionPanel
 from .plots_panel import PlotsPanel
 from .report import history_csv, report_html
-from .scene import CAMERA_PRESETS, COMPARE, DEFAULT_EXAGGERATION, EXAGGERATIONS, MOON, ROCKET, VIEWS, SceneView
+from ..shapes import default_exaggeration
+from .scene import CAMERA_PRESETS, COMPARE, EXAGGERATIONS, MOON, ROCKET, VIEWS, SceneView
 from .state import (DesignState, clip_to_bounds, default_design, default_design_note, own_preset, parse_number,
                     switch_propellant)
 from .sweep import DEFAULT_POINTS, RANGES, range_around, sweep
@@ -102,6 +103,7 @@ class ExplorerSession:
         self.tab_id: str | None = None  #: this tab's id in the browser (persistence)
         self.restore_note = ""
         self._sync_local = threading.local()  # see _syncing
+        self._exag_chosen = False  # True once the user picks an altitude scale
         self._closed = False
         self._frame_next = True  # re-frame the camera after the next redraw (a loaded design)
         self._play_stop = threading.Event()
@@ -204,7 +206,7 @@ class ExplorerSession:
             self.w_human.on_update(lambda _: self.request())
         with gui.add_folder("Moon & ascent"):
             self.w_exag = gui.add_dropdown("Altitude scale", tuple(_exaggeration_label(k) for k in EXAGGERATIONS),
-                                           initial_value=_exaggeration_label(DEFAULT_EXAGGERATION),
+                                           initial_value=_exaggeration_label(default_exaggeration(self.mission)),
                                            hint="altitudes drawn this many times higher; the Moon and downrange to scale")
             self.w_exag.on_update(lambda _: self._on_exaggeration())
             self.w_time = gui.add_slider("Flight time [s]", min=0.0, max=1.0, step=1.0, initial_value=0.0)
@@ -212,7 +214,7 @@ class ExplorerSession:
             self.w_play = gui.add_button("Play")
             self.w_play.on_click(lambda _: self.toggle_play())
             self.w_time_readout = gui.add_markdown("")
-            self.w_legend = gui.add_markdown(readouts.phase_legend_markdown(DEFAULT_EXAGGERATION))
+            self.w_legend = gui.add_markdown(readouts.phase_legend_markdown(default_exaggeration(self.mission)))
         with gui.add_folder("Compare propellants: pairs shown"):
             self.w_pairs = {}
             for p in list_propellants():
@@ -468,6 +470,14 @@ class ExplorerSession:
         with self._cache_lock:
             self._cache.clear()
         self.scene_view.set_mission(mission)
+        k = default_exaggeration(mission)  # the altitude scale follows the target, until the user picks one
+        if not self._exag_chosen and k != self.scene_view.exaggeration:
+            self._syncing = True
+            try:
+                self.w_exag.value = _exaggeration_label(k)
+            finally:
+                self._syncing = False
+            self._apply_exaggeration(k)
         if self.sweep_result is not None:
             self.plots.sweep_message("The mission changed: run the sweep again.")
         it = DESIGN_SPACE.index("t_co")
@@ -582,7 +592,12 @@ class ExplorerSession:
         self.scene_view.set_camera(MOON, preset=preset)
 
     def _on_exaggeration(self):
-        k = {_exaggeration_label(x): x for x in EXAGGERATIONS}[self.w_exag.value]
+        if self._syncing:
+            return
+        self._exag_chosen = True  # the user's scale; a mission change no longer picks one
+        self._apply_exaggeration({_exaggeration_label(x): x for x in EXAGGERATIONS}[self.w_exag.value])
+
+    def _apply_exaggeration(self, k: float) -> None:
         self.scene_view.set_exaggeration(k)
         self.w_legend.content = readouts.phase_legend_markdown(k)
         self.request()

@@ -64,7 +64,7 @@ from model.evaluate import evaluate
 from model.mission import DEFAULT_MISSION, Mission
 
 from ..report_spec import TABLES, markdown_table
-from ..shapes import DEFAULT_EXAGGERATION, exaggerate, launch_site, target_orbit_ring
+from ..shapes import default_exaggeration, exaggerate, launch_site, target_orbit_ring
 from ..style import PHASES, colormap
 from .blueprint import DEFAULT_CLOUD_AXES, default_blueprint
 
@@ -135,7 +135,8 @@ class RerunStreamer:
         budget allows, at least every :data:`MIN_REFRESH_S` seconds, and at :meth:`close`).
         The scalars, the best point of the cloud and the status are always logged. None =
         no limit. The first improvement is always shown at once.
-    exaggeration : altitude factor of the ascent scene (:mod:`explorer.shapes`).
+    exaggeration : altitude factor of the ascent scene (:mod:`explorer.shapes`; default
+        :func:`explorer.shapes.default_exaggeration` of the mission).
 
     Call :meth:`close` at the end (it finalises the file, writing rerun's footer); the
     object is also a context manager. Must be called from the thread that runs the
@@ -146,7 +147,7 @@ class RerunStreamer:
                  recording_id: str | None = None, cloud_axes: Sequence[str] = DEFAULT_CLOUD_AXES,
                  cloud_max_points: int = 5000, mission: Mission = DEFAULT_MISSION, on_best=None,
                  flush_every: int = 1, recording_name: str | None = None, app_id: str = APP_ID,
-                 overhead_budget: float | None = 0.05, exaggeration: float = DEFAULT_EXAGGERATION):
+                 overhead_budget: float | None = 0.05, exaggeration: float | None = None):
         from model.propellants import get_propellant
 
         get_propellant(propellant)  # ValueError names a bad propellant
@@ -163,7 +164,7 @@ class RerunStreamer:
         if overhead_budget is not None and not (0.0 < float(overhead_budget) and math.isfinite(overhead_budget)):
             raise ValueError(f"overhead_budget = {overhead_budget!r} is not allowed; need None or a number > 0")
         self.overhead_budget = overhead_budget
-        self.exaggeration = float(exaggeration)
+        self.exaggeration = float(default_exaggeration(mission) if exaggeration is None else exaggeration)
         self._last_optional = -math.inf  # monotonic time of the last optional logging
         self._pending_state = None  # newest improved state not logged yet (over budget)
         self.deferred = 0  # improvements or clouds skipped for the budget
