@@ -464,9 +464,13 @@ class ExplorerSession:
         readouts, charts, the comparison, the sweep, the target ring, the design-space
         bounds (the t_co slider; a t_co beyond the new bound is clipped, one undo step)
         and the Optimise tab's next run follow."""
-        with self.state.lock:
+        it = DESIGN_SPACE.index("t_co")
+        with self.state.lock:  # the design fits the new mission before anything is drawn with it
+            hi = float(DESIGN_SPACE.bounds(self.design.propellant, mission)[1][it])
             self.mission = mission
             self.state.mission = mission
+            if self.design.t_co > hi:
+                self.state.set_design(self.design.replace(t_co=hi), "t_co clipped to the mission's bound")
         with self._cache_lock:
             self._cache.clear()
         self.scene_view.set_mission(mission)
@@ -480,18 +484,15 @@ class ExplorerSession:
             self._apply_exaggeration(k)
         if self.sweep_result is not None:
             self.plots.sweep_message("The mission changed: run the sweep again.")
-        it = DESIGN_SPACE.index("t_co")
-        hi = float(DESIGN_SPACE.bounds(self.design.propellant, mission)[1][it])
-        if self.design.t_co > hi:
-            self.set_design(self.design.replace(t_co=hi), label="t_co clipped to the mission's bound")
-            return
         self._sync_widgets()  # the sliders' bounds follow the mission
         self.request()
 
     # ------------------------------------------------------------------ redraw
     def request(self) -> None:
         """Ask the worker to redraw the current design (latest request wins)."""
-        self.worker.submit(self.design)
+        with self.state.lock:  # a design and the mission it is flown on, as one request
+            item = (self.design, self.mission)
+        self.worker.submit(item)
 
     def wait_idle(self, timeout: float = 10.0) -> bool:
         """Block until every requested redraw is on screen (tests, benchmarks)."""
@@ -508,6 +509,7 @@ class ExplorerSession:
 
     def _cached_view(self, design: Design) -> ViewData:
         """A :class:`ViewData` of ``design`` on this tab's mission (kept for the compare views)."""
+        design = clip_to_bounds(design, self.mission)  # e.g. design A pinned under a looser mission
         key = (design, self.mission, bool(self.w_cutaway.value))
         with self._cache_lock:
             vd = self._cache.get(key)
@@ -530,8 +532,8 @@ class ExplorerSession:
         return (f"<b>{html.escape(PROPELLANTS[vd.design.propellant].label)}</b> · design: "
                 f"<i>{html.escape(label)}</i>{note}")
 
-    def _render(self, design: Design):
-        mission = self.mission
+    def _render(self, item: tuple[Design, Mission]):
+        design, mission = item  # the pair requested (a mission change never meets an older design)
         vd = compute_view(design, mission, sections=self.app.sections, cutaway=self.w_cutaway.value,
                           window=self.plots.window)
         if self._closed:
