@@ -53,6 +53,12 @@ def _secant(R, nl, geo, m_ox, ln_p, p_tk, Z, n, eta, tab, op):
 
 
 @nb.njit
+def _stage_geometry(geo, D_p, ln_D_p, D_t, ln_k_fu, k_fu):
+    # the model's internal functions have no CPython wrapper (model/jit.py): call them from here
+    bl.stage_geometry(LANES, geo, D_p, ln_D_p, D_t, ln_k_fu, k_fu)
+
+
+@nb.njit
 def _pressures(R, nl, geo, n, eta, tab, op):
     for _ in range(R):
         bl.pressures_lanes(nl, op, geo, n, eta, tab)
@@ -116,13 +122,13 @@ def main() -> None:
     D_t = np.ascontiguousarray(b1.D_t[sel, k])
     k_fu = P.rho_fu * X[sel, DESIGN_SPACE.index("L_g")] * np.pi * X[sel, DESIGN_SPACE.index("a")] * 1e-3
     geo = np.empty((bl.N_GEO, LANES))
-    bl.stage_geometry(LANES, geo, D_p, np.log(D_p), D_t, np.log(k_fu), np.ascontiguousarray(k_fu))
+    _stage_geometry(geo, D_p, np.log(D_p), D_t, np.log(k_fu), np.ascontiguousarray(k_fu))
     op = np.empty((bl.N_OP, LANES))
     m_ox = np.ascontiguousarray(b1.mdot_ox[sel, k])
     ln_p = np.log(np.ascontiguousarray(b1.p_c[sel, k]))
     op[bl.OP_M_OX] = m_ox
     op[bl.OP_LN_P] = ln_p
-    bl.pressures_lanes(LANES, op, geo, mp.n, mp.eta_cstar, tab)
+    _pressures(1, LANES, geo, mp.n, mp.eta_cstar, tab, op)
     ln_of = op[bl.OP_LN_OF].copy()
     R = 20000
     per_lane = lambda t: t / (R * LANES) * 1e9  # noqa: E731

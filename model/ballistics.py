@@ -46,7 +46,7 @@ import numpy as np
 
 from .constants import BAR, G0, MM
 from .design import DESIGN_SPACE
-from .jit import max_nan, min_nan, njit
+from .jit import entry, max_nan, min_nan, njit
 from .lanemath import exp_lanes, log_lanes
 from .nozzle import exit_mach_scalar, mach_newton_step, pressure_ratio_scalar, thrust_coefficient_scalar
 from .propellants import CEATable, Propellant
@@ -415,7 +415,7 @@ def erosion_rate_lanes(nl, op, geo, of_st, ln_of_st, s_fac, expo, out):
         out[l] = s_fac * out[l] * MM
 
 
-@njit(inline="always")
+@entry(inline="always")
 def grid_time(T, c, u):
     """t(u) = T ((1+c)^u - 1) / c: geometric in (t + T/c), uniform for c -> 0."""
     if c < 1e-12:
@@ -423,7 +423,7 @@ def grid_time(T, c, u):
     return T * math.expm1(u * math.log1p(c)) / c
 
 
-@njit(inline="always")
+@entry(inline="always")
 def grid_stretch_scalar(n, a_m, D_p0, mdot_ox, duration, c_max):
     """Grid parameter c = T / t_0 of one burn, capped at ``c_max`` (see :func:`grid_stretch`)."""
     q = 2.0 * n + 1.0
@@ -796,14 +796,14 @@ def _one_lane(m_ox, D_p, D_t, pc_guess, k_fu):
     return op, geo
 
 
-@njit
+@entry
 def _ignite_one(m_ox, D_p, D_t, pc_guess, iters, k_fu, n, eta_c, tab):
     op, geo = _one_lane(m_ox, D_p, D_t, pc_guess, k_fu)
     ignite_lanes(1, op, geo, iters, n, eta_c, tab)
     return op[OP_P_C, 0], op[OP_P_H, 0], op[OP_GAM, 0]
 
 
-@njit
+@entry
 def _operating_point_one(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, eta_c, tab):
     op, geo = _one_lane(m_guess, D_p, D_t, pc_guess, k_fu)
     secant_lanes(1, op, geo, np.array([p_tk]), np.array([Z]), iters, n, eta_c, tab)
@@ -811,7 +811,7 @@ def _operating_point_one(D_p, D_t, p_tk, Z, m_guess, pc_guess, iters, k_fu, n, e
             op[OP_GN, 0], p_tk - op[OP_P_H, 0] < 0.0)
 
 
-@njit
+@entry
 def _erosion_one(D_t, of, p_c, of_st, s_fac):
     op = np.empty((N_OP, 1))
     geo = np.empty((N_GEO, 1))
@@ -824,7 +824,7 @@ def _erosion_one(D_t, of, p_c, of_st, s_fac):
     return out[0]
 
 
-@njit
+@entry
 def _thrust_one(A_e, D_t, gam, cs, mdot, eta_cf):
     eps = A_e / (0.25 * math.pi * D_t * D_t)
     mach = exit_mach_scalar(eps, gam)

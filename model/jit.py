@@ -1,18 +1,27 @@
 """One place for how the model's numerics are compiled (numba).
 
-Every compiled function of the model uses :func:`njit`: strict IEEE arithmetic (no
-``fastmath``, so no re-association and no fused multiply-adds: a design's result is the
-same bits whatever the batch, the chunking or the thread count), NumPy's error model
-(a division by zero gives inf/NaN, which the callers flag, instead of an exception) and
-numba's on-disk cache (the first run compiles, later runs load machine code).
+Every compiled function of the model uses :func:`njit` or :func:`entry`: strict IEEE
+arithmetic (no ``fastmath``, so no re-association and no fused multiply-adds: a
+design's result is the same bits whatever the batch, the chunking or the thread count)
+and NumPy's error model (a division by zero gives inf/NaN, which the callers flag,
+instead of an exception).
 
-Numba invalidates a cached function only when *its own* source file changes, not when a
-function it calls from another file does. The kernel inlines physics from several
-modules (:data:`PHYSICS_MODULES`), so an edit to, say, the erosion law in
+Two kinds, for the first run's compile time (docs/benchmarks.md, "Cold start"):
+
+* :func:`entry`: a function called from Python (the batch kernels, the ``*_loop``
+  helpers of the NumPy-facing functions). It has a CPython wrapper and numba's on-disk
+  cache: the first run compiles it, later runs load its machine code.
+* :func:`njit`: a function called only from compiled code. It gets no CPython wrapper
+  (numba would build, optimise and machine-compile one for every function, to be
+  thrown away) and no cache entry of its own: its code is linked into, and cached
+  with, every entry point that calls it.
+
+Numba invalidates a cached entry point only when *its own* source file changes, not
+when a function it calls from another file does, so an edit to, say, the erosion law in
 ballistics.py would leave the cached kernel in kernel.py stale. :func:`_drop_stale_cache`
-guards against that: it hashes the physics sources and, when the hash differs from the
-one stamped in the cache folder, deletes the model's cached machine code before
-anything is loaded.
+guards against that: it hashes the sources of every model module with compiled code
+(:func:`physics_modules`) and, when the hash differs from the one stamped in the cache
+folder, deletes the model's cached machine code before anything is loaded.
 """
 from __future__ import annotations
 
@@ -22,24 +31,42 @@ from pathlib import Path
 
 import numba as nb
 
-#: compile options of every model kernel (see the module docstring)
-JIT_OPTIONS = {"error_model": "numpy", "cache": True}
+#: compile options of every model function (see the module docstring)
+JIT_OPTIONS = {"error_model": "numpy"}
+#: added for :func:`entry` (called from Python) and :func:`njit` (from compiled code only)
+ENTRY_OPTIONS = {"cache": True}
+PART_OPTIONS = {"no_cpython_wrapper": True}
 
 #: designs per block of the batch kernels: a block's designs advance in lock step so the
 #: processor overlaps their independent arithmetic (docs/benchmarks.md, "Profile")
 LANES = 32
 
-#: source files whose compiled code is inlined into the batch kernel
-PHYSICS_MODULES = ("jit.py", "nozzle.py", "ballistics.py", "structures.py", "kepler.py", "trajectory.py",
-                   "kernel.py")
+_HERE = Path(__file__).resolve().parent
 
 
-def njit(fn=None, **options):
-    """``numba.njit`` with :data:`JIT_OPTIONS` (``options`` add to or override them)."""
-    opts = {**JIT_OPTIONS, **options}
+def physics_modules() -> tuple[str, ...]:
+    """File names of the model modules with compiled code (those importing this module),
+    whose sources the cached entry points depend on."""
+    return tuple(sorted(p.name for p in _HERE.glob("*.py")
+                        if p.name == "jit.py" or "from .jit import" in p.read_text(encoding="utf-8")))
+
+
+def _jit(fn, opts):
     if fn is None:
         return nb.njit(**opts)
     return nb.njit(**opts)(fn)
+
+
+def njit(fn=None, **options):
+    """``numba.njit`` for a function called only from compiled code (:data:`JIT_OPTIONS`,
+    :data:`PART_OPTIONS`; ``options`` add to or override them)."""
+    return _jit(fn, {**JIT_OPTIONS, **PART_OPTIONS, **options})
+
+
+def entry(fn=None, **options):
+    """``numba.njit`` for a function called from Python: CPython wrapper and on-disk cache
+    (:data:`JIT_OPTIONS`, :data:`ENTRY_OPTIONS`; ``options`` add to or override them)."""
+    return _jit(fn, {**JIT_OPTIONS, **ENTRY_OPTIONS, **options})
 
 
 # NaN-propagating scalar helpers (Python's min/max would drop a NaN; np.minimum,
@@ -72,12 +99,10 @@ def max_nan(a, b):
 
 
 def _source_hash() -> str:
-    here = Path(__file__).resolve().parent
     h = hashlib.sha256(nb.__version__.encode())
-    for name in PHYSICS_MODULES:
-        path = here / name
+    for name in physics_modules():
         h.update(name.encode())
-        h.update(path.read_bytes() if path.exists() else b"")
+        h.update((_HERE / name).read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -93,6 +118,13 @@ def _cache_folder() -> Path | None:
         return None
 
 
+def kernel_cached() -> bool:
+    """Whether numba's cache holds the batch kernel (a hint for messages: False means
+    the next evaluation compiles it, about a minute; docs/benchmarks.md, "Cold start")."""
+    folder = _cache_folder()
+    return folder is not None and any(folder.glob("kernel._blocks-*.nbi"))
+
+
 def _drop_stale_cache() -> None:
     folder = _cache_folder()
     if folder is None:
@@ -102,7 +134,7 @@ def _drop_stale_cache() -> None:
     try:
         if stamp.exists() and stamp.read_text().strip() == digest:
             return
-        modules = tuple(name[:-3] + "." for name in PHYSICS_MODULES)
+        modules = tuple(name[:-3] + "." for name in physics_modules())
         for f in folder.iterdir():
             if f.suffix in (".nbi", ".nbc") and f.name.startswith(modules):
                 f.unlink(missing_ok=True)

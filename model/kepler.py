@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from .jit import clip_nan, min_nan, njit
+from .jit import clip_nan, entry, min_nan, njit
 
 #: |z| below which C(z), S(z) are evaluated from their Taylor series (no cancellation).
 _SERIES_Z = 1.0
@@ -150,20 +150,20 @@ def min_radius_scalar(rx, ry, rz, vx, vy, vz, dt, mu, r1n):
 # -------------------------------------------------------------------------------------
 # NumPy interface
 # -------------------------------------------------------------------------------------
-@njit
+@entry
 def _stumpff_loop(z, C, S):
     for i in range(z.shape[0]):
         C[i], S[i] = stumpff_scalar(z[i])
 
 
-@njit
+@entry
 def _propagate_loop(r, v, dt, mu, r1, v1):
     for i in range(r.shape[0]):
         r1[i, 0], r1[i, 1], r1[i, 2], v1[i, 0], v1[i, 1], v1[i, 2] = propagate_scalar(
             r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], dt[i], mu)
 
 
-@njit
+@entry
 def _conic_loop(r, v, mu, out):
     for i in range(r.shape[0]):
         el = conic_scalar(r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], mu)
@@ -171,7 +171,7 @@ def _conic_loop(r, v, mu, out):
             out[k, i] = el[k]
 
 
-@njit
+@entry
 def _min_radius_loop(r, v, dt, mu, out):
     for i in range(r.shape[0]):
         x1, y1, z1, _, _, _ = propagate_scalar(r[i, 0], r[i, 1], r[i, 2], v[i, 0], v[i, 1], v[i, 2], dt[i], mu)

@@ -4,9 +4,9 @@ in one compiled call.
 
 The batch is cut into blocks of :data:`model.jit.LANES` designs. A block runs the motor
 (:func:`model.ballistics.motor_lanes`) and then flies its designs
-(:func:`model.trajectory.flight_lanes`) on the motor's node values while they are
-still in cache; blocks run in parallel over the threads of :mod:`model.threads`
-(``prange``). Nothing a design computes depends on another design, so its result is
+(:func:`model.kernel_flight.flight_lanes`) on the motor's node values while they are
+still in cache; blocks are spread over the threads of :mod:`model.threads` (Python
+threads running the one compiled function with the GIL released). Nothing a design computes depends on another design, so its result is
 the same bits whatever the batch, the chunking or the thread count.
 
 :func:`run` is what :func:`model.motor.evaluate_motor` (motor only) and
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
 import functools
@@ -25,7 +24,7 @@ import types
 from .ballistics import (H_THRUST, HISTORY_FIELDS, M_DURATION1, M_DURATION2, M_M0_FLIGHT, M_STRETCH1, M_STRETCH2,
                          MOTOR_FIELDS, BallisticsSettings, KernelTable, MotorParams, kernel_table, motor_columns,
                          motor_lanes, motor_params)
-from .jit import LANES, njit
+from .jit import LANES, entry, njit
 from .kernel_flight import FLIGHT_FIELDS, RECORD_FIELDS, FlightParams, flight_columns, flight_lanes, flight_params
 from .mission import DEFAULT_MISSION
 from .propellants import CEATable, Propellant, get_propellant
@@ -49,18 +48,13 @@ def _block(b, N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H
                      flight_out, rec, rec_n, record)
 
 
-@njit
-def _serial(N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out, xf,
-            fcols, fp, flight_out, rec, rec_n, record):
-    for b in range((N + LANES - 1) // LANES):
-        _block(b, N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out,
-               xf, fcols, fp, flight_out, rec, rec_n, record)
-
-
-@njit(parallel=True)
-def _parallel(N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out, xf,
-              fcols, fp, flight_out, rec, rec_n, record):
-    for b in nb.prange((N + LANES - 1) // LANES):
+@entry(nogil=True)
+def _blocks(b_first, b_last, N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out,
+            struct_out, xf, fcols, fp, flight_out, rec, rec_n, record):
+    """Blocks b_first .. b_last-1 of the batch. The one compiled entry point: a batch's
+    threads (:func:`model.threads.launch`) each run it on their own ranges of blocks, with
+    the GIL released."""
+    for b in range(b_first, b_last):
         _block(b, N, do_motor, do_flight, x, oob, mcols, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out,
                xf, fcols, fp, flight_out, rec, rec_n, record)
 
@@ -142,7 +136,7 @@ def run_flight(x, thrust1, mdot1, duration1, stretch1, thrust2, mdot2, duration2
 
 def _launch(N, do_motor, do_flight, x, oob, mp, tab, sp, H1, T1, MD1, H2, T2, MD2, motor_out, struct_out, xf, fp,
             flight_out, rec, rec_n, record):
-    launch(N, LANES, _serial, _parallel, N, do_motor, do_flight, x, oob, _MOTOR_COLUMNS, mp, tab, sp, H1, T1, MD1,
+    launch(N, LANES, _blocks, N, do_motor, do_flight, x, oob, _MOTOR_COLUMNS, mp, tab, sp, H1, T1, MD1,
            H2, T2, MD2, motor_out, struct_out, xf, _FLIGHT_COLUMNS, fp, flight_out, rec, rec_n, bool(record))
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import kepler
 from .design import DESIGN_SPACE
-from .jit import clip_nan, max_nan, min_nan, njit
+from .jit import clip_nan, entry, max_nan, min_nan, njit
 from .lanemath import log1p_lanes
 from .mission import Mission
 
@@ -115,7 +115,7 @@ def inverse_log_stretch(c):
     return 1.0 / math.log1p(c) if c > 1e-12 else 0.0
 
 
-@njit
+@entry
 def _sample_loop(F, M, T, c, s, outF, outM):
     N = F.shape[0]
     K = F.shape[1] - 1
@@ -462,7 +462,8 @@ def vertical_rise(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, re
             rec_n[0] -= 1
         smp, ts, sw = work[4], work[8], work[9]
         ts[0] = t_LO
-        _sample_lanes(1, ctl[CTL_PHASE], ts, Fb, Mb, K, Tb, cb, ilb, g, fp, smp, sw)
+        one = min(nl, 1)  # lane 0 alone; not the constant 1, which numba would compile a second copy for
+        _sample_lanes(one, ctl[CTL_PHASE], ts, Fb, Mb, K, Tb, cb, ilb, g, fp, smp, sw)
         d = rhs(_kind(ctl[CTL_PHASE]), y[0, 0], y[1, 0], y[2, 0], y[3, 0], y[4, 0], y[5, 0], y[6, 0], smp[S_F, 0],
                 smp[S_MD, 0], smp[S_D0, 0], smp[S_D1, 0], smp[S_D2, 0], fp.mu)
         _record_row(rec, rec_n, t_LO, y, d[11], 1.0, smp[S_F, 0], PHASE_VERTICAL)
@@ -500,7 +501,7 @@ def pitch_over(nl, y, g, reason, Fb, Mb, K, Tb, cb, ilb, fp, trk, tn, rec, rec_n
     for l in range(nl):
         t_blt_i = tn[l, npo]
         g[G_T_BLT_I, l] = t_blt_i
-        e0, e1, e2 = direction(PHASE_PITCH_OVER, t_blt_i, g, l, fp)
+        e0, e1, e2 = direction(ctl[CTL_PHASE], t_blt_i, g, l, fp)  # ctl: PHASE_PITCH_OVER, not a literal
         r = math.sqrt(y[0, l] ** 2 + y[1, l] ** 2 + y[2, l] ** 2)
         g[G_THETA_BLT_I, l] = math.asin(clip_nan((y[0, l] * e0 + y[1, l] * e1 + y[2, l] * e2) / r, -1.0, 1.0))
 

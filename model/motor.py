@@ -16,7 +16,7 @@ from . import ballistics as bl
 from . import kernel
 from .design import DESIGN_SPACE, Design
 from .geometry import RocketGeometry, build_layout
-from .jit import njit
+from .jit import entry
 from .kernel import KernelOutput
 from .mission import DEFAULT_MISSION, Mission
 from .propellants import get_propellant, load_table
@@ -99,7 +99,7 @@ class MotorResult:
         )
 
 
-@njit
+@entry
 def _time_integral_loop(values, t, T, c, out):
     K = values.shape[1] - 1
     for i in range(values.shape[0]):

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .jit import njit
+from .jit import entry, njit
 
 #: Newton steps of the cold-start exit Mach solve (:func:`exit_mach_scalar`): from the
 #: asymptotic start they reach machine precision for eps in [1.5, 200], gamma in [1.1, 1.4].
@@ -74,25 +74,25 @@ def thrust_coefficient_scalar(gam, eps, pe_pc, eta_cf):
 # -------------------------------------------------------------------------------------
 # NumPy interface (any broadcastable shapes)
 # -------------------------------------------------------------------------------------
-@njit
+@entry
 def _vandenkerckhove_loop(gam, out):
     for i in range(gam.shape[0]):
         out[i] = math.sqrt(vandenkerckhove_sq(gam[i]))
 
 
-@njit
+@entry
 def _exit_mach_loop(eps, gam, out):
     for i in range(eps.shape[0]):
         out[i] = exit_mach_scalar(eps[i], gam[i])
 
 
-@njit
+@entry
 def _pressure_ratio_loop(eps, gam, out):
     for i in range(eps.shape[0]):
         out[i] = pressure_ratio_scalar(exit_mach_scalar(eps[i], gam[i]), gam[i])
 
 
-@njit
+@entry
 def _thrust_coefficient_loop(eps, gam, eta_cf, pe_pc, have_pe, out):
     for i in range(eps.shape[0]):
         pe = pe_pc[i] if have_pe else pressure_ratio_scalar(exit_mach_scalar(eps[i], gam[i]), gam[i])

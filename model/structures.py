@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .jit import clip_nan, max_nan, njit, min_nan
+from .jit import clip_nan, entry, max_nan, min_nan, njit
 from .propellants import Propellant
 
 #: Eq. 16: m_noz = NOZZLE_REF_MASS_KG (m_prop / NOZZLE_REF_PROPELLANT_KG)^(2/3) (eps / NOZZLE_REF_EPS)^(1/4)
@@ -266,7 +266,7 @@ def structure_result(out: np.ndarray) -> StructureResult:
     return StructureResult(**masses, dims=dims)
 
 
-@njit
+@entry
 def _size_loop(sp, L_g, D_p0, D_t0, eps_0, D_p_end, m_ox_burned, p_h_max, p_tk_max, mdot_ox_max, out):
     for i in range(L_g.shape[0]):
         mass_budget(out, i, sp, L_g[i], D_p0[i], D_t0[i], eps_0[i], D_p_end[i], m_ox_burned[i], p_h_max[i],
