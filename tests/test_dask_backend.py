@@ -354,3 +354,23 @@ def test_trade_points_on_dask_are_the_local_ones(cluster, tmp_path):
                                                                           for p in ref]
     assert [p["mission"]["payload"] for p in got] == [350.0, 650.0]
     assert {p["mission"]["h_target"] for p in got} == {120e3}
+
+
+def _kernel_threads():
+    from model.threads import get_threads, in_dask_task
+
+    return in_dask_task(), get_threads()
+
+
+def test_workers_run_the_kernel_on_one_thread(cluster):
+    """No oversubscription: a worker's task runs the kernel on one thread (the worker's
+    threads are the parallelism), whatever the client process uses."""
+    from model.threads import get_threads, max_threads
+
+    lc, client = cluster
+    futures = [client.submit(_kernel_threads, pure=False, workers=[address])
+               for address in client.scheduler_info(n_workers=-1)["workers"]]
+    assert [f.result() for f in futures] == [(True, 1)] * len(futures)
+    assert len(futures) == 2
+    if not os.environ.get("LUNAR_ASCENT_THREADS"):
+        assert get_threads() == max_threads()

@@ -38,7 +38,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.run(args) or 0)
+        from model.threads import threads
+
+        with threads(getattr(args, "threads", None)):  # --threads N (explorer.cli.threads_arg)
+            return int(args.run(args) or 0)
     except ValueError as e:  # bad input: a clear message, no traceback
         print(f"lunar-ascent {args.command}: error: {e}", file=sys.stderr)
         return 2

@@ -12,6 +12,7 @@ from model.presets import get_preset, preset_names
 from ..report_spec import TABLES, paper_values, text_table
 from .mission_args import add_mission_arguments, mission_from_args, wants_mission
 from .propellant_arg import add_propellant_argument
+from .threads_arg import add_threads_argument
 
 def add_parser(sub):
     p = sub.add_parser("evaluate", help="evaluate one design: motor, trajectory, payload ratio and cost")
@@ -23,6 +24,7 @@ def add_parser(sub):
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (SI units; non-finite numbers as null; docs/cli.md)")
     add_mission_arguments(p)
+    add_threads_argument(p)
     p.set_defaults(run=run)
 
 

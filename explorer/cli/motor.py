@@ -9,6 +9,7 @@ from model.propellants import PROPELLANTS
 
 from ..report_spec import TABLE6, TABLE7, paper_values, text_table
 from .propellant_arg import add_propellant_argument
+from .threads_arg import add_threads_argument
 
 def add_parser(sub):
     p = sub.add_parser("motor", help="motor mass budget, dimensions and operating conditions (Tables 6-7)")
@@ -19,6 +20,7 @@ def add_parser(sub):
     p.add_argument("--t1", type=float, default=None, help="first-burn duration t_1 [s] (overrides the design's)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (SI units; non-finite numbers as null; docs/cli.md)")
+    add_threads_argument(p)
     p.set_defaults(run=run)
 
 

@@ -28,6 +28,7 @@ from .mission_args import add_mission_arguments, mission_from_args, wants_missio
 from .progress import Progress, sigint_stops
 from .propellant_arg import add_propellant_argument
 from .rerun_options import add_rerun_arguments, streamer_from_args
+from .threads_arg import add_threads_argument
 
 
 # --------------------------------------------------------------------------------------
@@ -112,6 +113,7 @@ def add_parser(sub) -> None:
     add_mission_arguments(p)  # --mission FILE / --payload-kg / --orbit-km ... (docs/missions.md)
     add_backend_arguments(p)  # --dask ADDRESS / --workers N / --chunk-size (docs/cluster.md)
     add_rerun_arguments(p)  # --rerun / --spawn / --session (docs/sessions.md)
+    add_threads_argument(p)
     p.set_defaults(run=run)
 
     s = sub.add_parser("sensitivity", help="population-size study (Fig. 8): cost-vs-iteration curves",
@@ -128,6 +130,7 @@ def add_parser(sub) -> None:
                         "must not hold sensitivity.json")
     add_mission_arguments(s)
     add_backend_arguments(s)  # with --dask/--workers each (N, seed) run is one task on the cluster
+    add_threads_argument(s)
     s.set_defaults(run=run_sensitivity)
 
 

@@ -20,6 +20,7 @@ from .mission_args import add_mission_arguments, flag_keys, mission_file_from_ar
 from .optimize import _add_algorithm, _int_at_least, _option_pair, _utc_stamp
 from .propellant_arg import propellant_type
 from .progress import _fmt_time, sigint_stops
+from .threads_arg import add_threads_argument
 
 #: ``--propellant both``: the paper's two pairs
 BOTH = ("lox-wax", "h2o2-hdpe")
@@ -78,6 +79,7 @@ def add_parser(sub) -> None:
                    help="run each point as a task on this Dask scheduler, e.g. tcp://10.0.0.5:8786 (docs/cluster.md)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     add_mission_arguments(p)  # the base mission the varied key changes
+    add_threads_argument(p)
     p.set_defaults(run=run)
 
 
