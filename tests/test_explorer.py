@@ -647,6 +647,37 @@ def test_cli_parser_and_opening_design(tmp_path):
         cmd_explore.run(parser.parse_args(["explore", "--port", "70000"]))
 
 
+def test_explorer_serves_its_page_before_the_model_is_warm(monkeypatch):
+    """On a first run the kernel compiles for about a minute: the server answers (and the
+    URL is printed) meanwhile; the warm-up runs in its own thread."""
+    import urllib.request
+
+    import explorer.app
+    from explorer.cli import explore as cmd_explore
+
+    release, seen = threading.Event(), {}
+
+    def slow_warm_up(design, propellant, mission, cached, print_fn=print):
+        release.wait(30)  # stands for the compilation
+        seen["warm"] = True
+
+    def serve(app, print_fn=print):
+        try:
+            seen["warm_before_page"] = "warm" in seen
+            with urllib.request.urlopen(app.url, timeout=10) as r:
+                seen["status"] = r.status
+        finally:
+            release.set()
+            app.stop()
+
+    monkeypatch.setattr(cmd_explore, "_warm_up", slow_warm_up)
+    monkeypatch.setattr(explorer.app, "serve", serve)
+    parser = argparse.ArgumentParser()
+    cmd_explore.add_parser(parser.add_subparsers(dest="command"))
+    assert cmd_explore.run(parser.parse_args(["explore", "--port", "0"])) == 0
+    assert seen["status"] == 200 and seen["warm_before_page"] is False
+
+
 def test_flown_history_stops_at_the_surface():
     ev = evaluate_design(get_preset("paper-lox-wax"))  # its coast arc dips below the surface
     h = view.flown_history(ev.flight.history)

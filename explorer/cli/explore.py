@@ -1,12 +1,16 @@
 """`lunar-ascent explore`: serve the design explorer (viser) on a local port."""
 from __future__ import annotations
 
+import threading
+import time
+
 from model.design import Design
 from model.presets import get_preset, preset_names
 
 from .propellant_arg import add_propellant_argument
 
 from .mission_args import add_mission_arguments, mission_from_args, wants_mission
+from .threads_arg import add_threads_argument
 
 
 def add_parser(sub):
@@ -25,6 +29,7 @@ def add_parser(sub):
                         "(default: ./sessions and ./out, or $LUNAR_ASCENT_SESSIONS and $LUNAR_ASCENT_OUT, and the "
                         "shipped example sessions)")
     add_mission_arguments(p)  # the opening mission; the Mission panel changes it
+    add_threads_argument(p)
     p.set_defaults(run=run)
 
 
@@ -54,16 +59,34 @@ def run(args) -> int:
 
         mission = _recorded_mission(args.design) or mission
     from explorer.app import ExplorerApp, serve
-    from explorer.app.state import default_design
-    from model.evaluate import evaluate_design
+    from model.jit import kernel_cached
 
-    # Warm the model up (JIT and table loads) before anyone connects, so the first
-    # slider move is as fast as the rest.
-    evaluate_design(design if design is not None else default_design(prop, mission)[0], mission=mission)
     app = ExplorerApp(propellant=prop, design=design, design_label=label, host=args.host, port=args.port,
                       sessions_dirs=args.sessions_dirs, mission=mission)
     from explorer.app.optimise_panel import install_optimise_panel
 
     install_optimise_panel(app)  # the "Optimise" panel of issue 6 in every tab
+    # Warm the model up (JIT and table loads) while the server already answers: on a
+    # machine's first run the kernel compiles for about a minute (docs/benchmarks.md,
+    # "Cold start"); the page loads meanwhile and its panels fill in when it is done.
+    # Later runs load the compiled kernel from numba's cache in about a second.
+    warm = threading.Thread(target=_warm_up, args=(design, prop, mission, kernel_cached()), name="explorer-warm-up",
+                            daemon=True)
+    warm.start()
     serve(app)
     return 0
+
+
+def _warm_up(design, propellant: str, mission, cached: bool, print_fn=print) -> None:
+    """Evaluate the opening design once (compiling the kernel on a first run), saying so;
+    ``design`` None: the pair's default (for a user's pair that flies every preset)."""
+    from explorer.app.state import default_design
+    from model.evaluate import evaluate_design
+
+    if not cached:
+        print_fn("lunar-ascent explorer: compiling the model (first run on this machine, about a minute; "
+                 "the page fills in when it is done)", flush=True)
+    t0 = time.perf_counter()
+    evaluate_design(design if design is not None else default_design(propellant, mission)[0], mission=mission)
+    if not cached:
+        print_fn(f"lunar-ascent explorer: model ready ({time.perf_counter() - t0:.0f} s)", flush=True)
