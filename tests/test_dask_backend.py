@@ -289,10 +289,11 @@ def test_cli_dask_address_connects_and_close_keeps_cluster(cluster, problem):
 def test_cli_workers_starts_and_stops_local_cluster(problem):
     from explorer.cli.backend import evaluator_from_args
 
-    ev = evaluator_from_args(_parse(["--workers", "1"]), problem)
+    ev = evaluator_from_args(_parse(["--workers", "1"]), problem, batch=300)
     try:
         pids = list(ev.client.run(os.getpid).values())
         assert len(pids) == 1
+        assert ev.chunk_size == 300  # one task per local worker (a task costs ~20 ms: docs/benchmarks.md)
         # Dask's MALLOC_TRIM_THRESHOLD_=65536 (+30 % evaluation time) is not set on our workers
         assert [e["malloc_trim_threshold"] for e in ev.check_workers().values()] == [None]
         cluster = ev._cluster

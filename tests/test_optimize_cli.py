@@ -95,7 +95,7 @@ def test_resume_equals_uninterrupted(tmp_path):
 
 def test_stop_writes_a_stopped_result(tmp_path, monkeypatch):
     """Ctrl-C (SIGINT) during a run: the run ends after that iteration, result written."""
-    def interrupting_backend(args, problem):
+    def interrupting_backend(args, problem, batch=None):
         calls = []
 
         def evaluate(x):  # the signal arrives while iteration 1 is evaluated

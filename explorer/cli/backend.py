@@ -37,7 +37,8 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse._Argument
     where.add_argument("--workers", metavar="N", type=int, default=None,
                        help="start a local Dask cluster of N single-threaded worker processes")
     g.add_argument("--chunk-size", metavar="ROWS", type=int, default=None,
-                   help=f"designs per Dask task (default {DEFAULT_CHUNK_SIZE}); without --dask/--workers, "
+                   help=f"designs per Dask task (default {DEFAULT_CHUNK_SIZE}; with --workers N, the population / N: "
+                        "one task per local worker); without --dask/--workers, "
                         "evaluate in-process in chunks of ROWS (same results as Dask with that chunk size)")
     g.add_argument("--retries", metavar="K", type=int, default=DEFAULT_RETRIES,
                    help=f"re-runs of a Dask task that raised (default {DEFAULT_RETRIES}); "
@@ -45,8 +46,14 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse._Argument
     return g
 
 
-def evaluator_from_args(args: argparse.Namespace, problem):
+def evaluator_from_args(args: argparse.Namespace, problem, batch: int | None = None):
     """The evaluator chosen by the options, or None for the in-process default.
+
+    ``batch``: the designs per evaluation (the population), if known. With ``--workers N``
+    and no ``--chunk-size`` the chunks are then ceil(batch / N) rows, one task per local
+    worker: each task costs the Dask path ~20 ms here, so 10 tasks of 1,000 rows took
+    ~21 % of a 10,000-particle PSOGA iteration and 2 tasks ~7 % (docs/benchmarks.md,
+    "Per-iteration breakdown"). The model is row-wise, so the results are the same bits.
 
     ``--dask``/``--workers`` give a :class:`model.optim.backends.DaskEvaluator` (the caller
     must ``close()`` it); ``--chunk-size`` alone gives a chunked
@@ -70,5 +77,8 @@ def evaluator_from_args(args: argparse.Namespace, problem):
         return None if chunk is None else InProcessEvaluator(problem, chunk_size=chunk)
     if address is not None and "://" not in address and ":" not in address:
         raise ValueError(f"--dask = {address!r} is not allowed; expected a scheduler address such as tcp://host:8786")
-    return DaskEvaluator(problem, address=address, workers=workers,
-                         chunk_size=DEFAULT_CHUNK_SIZE if chunk is None else chunk, retries=retries)
+    if chunk is None:
+        chunk = DEFAULT_CHUNK_SIZE
+        if workers is not None and batch:
+            chunk = -(-int(batch) // int(workers))
+    return DaskEvaluator(problem, address=address, workers=workers, chunk_size=chunk, retries=retries)

@@ -235,7 +235,7 @@ def run(args) -> int:
 
     # None without --dask/--workers/--chunk-size; a Dask cluster it starts is stopped when
     # the evaluator is closed or, at the latest, when the process exits
-    evaluator = evaluator_from_args(args, AscentProblem(propellant, mission))
+    evaluator = evaluator_from_args(args, AscentProblem(propellant, mission), batch=population)
     callbacks = []
     # --rerun/--spawn/--session: a session recorder (sessions/<utc>_<prop>_s<seed>.rrd + .json)
     recorder = streamer_from_args(args, propellant, args.seed or 0, dict(
