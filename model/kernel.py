@@ -6,8 +6,9 @@ The batch is cut into blocks of :data:`model.jit.LANES` designs. A block runs th
 (:func:`model.ballistics.motor_lanes`) and then flies its designs
 (:func:`model.kernel_flight.flight_lanes`) on the motor's node values while they are
 still in cache; blocks are spread over the threads of :mod:`model.threads` (Python
-threads running the one compiled function with the GIL released). Nothing a design computes depends on another design, so its result is
-the same bits whatever the batch, the chunking or the thread count.
+threads running the one compiled function, :func:`_blocks`, with the GIL released).
+Nothing a design computes depends on another design, so its result is the same bits
+whatever the batch, the chunking or the thread count.
 
 :func:`run` is what :func:`model.motor.evaluate_motor` (motor only) and
 :func:`model.evaluate.evaluate` (motor and flight) call.

@@ -9,9 +9,9 @@ result does not depend on the thread count (tests/test_kernel.py, tests/test_thr
 
 The threads are Python threads, each running the one compiled kernel on its own ranges
 of blocks with the GIL released (numba ``nogil``). A ``parallel=True`` (``prange``)
-kernel would be a second compilation of the whole model, which doubled the first run's
-compile time (docs/benchmarks.md, "Cold start"), and its thread pool is numba's, set at
-import; these threads need neither.
+kernel would be a second compilation of the whole model (it made the first batch's
+compile ~1.6x as long: docs/benchmarks.md, "Cold start"), and its thread pool is
+numba's, set at import; these threads need neither.
 """
 from __future__ import annotations
 
