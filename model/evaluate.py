@@ -12,7 +12,8 @@ from enum import IntEnum
 import numpy as np
 
 from . import kernel
-from .ballistics import BallisticsSettings
+from .ballistics import NO_FLOW, OUTSIDE_TABLE, BallisticsSettings
+from .constants import R_MOON
 from .cost import cost as cost_fn
 from .design import DESIGN_SPACE, Design
 from .mission import DEFAULT_MISSION, Mission
@@ -96,6 +97,10 @@ class Evaluation:
     feasible: np.ndarray  #: flew, meets tolerances, a_x within limit
     reason: np.ndarray  #: Reason codes
     mission: Mission
+    #: how far a design that cannot fly is from flying (:func:`constraint_violation`):
+    #: 0 where ``cost`` is Eq. 34, in (0, 1] for a failed flight, > 1 for a broken motor
+    #: rule, inf where nothing can be measured (out of bounds, non-finite, non-positive)
+    violation: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -105,7 +110,8 @@ class Evaluation:
         """Per-design diagnostics for the optimiser's iteration state."""
         f = self.flight
         return {"lambda": self.lam, "dh": f.dh, "dv": f.dv, "dtheta": f.dtheta, "a_x_max_g": f.a_x_max_g,
-                "feasible": self.feasible, "reason": self.reason, "m_0": self.motor.m_0}
+                "feasible": self.feasible, "reason": self.reason, "m_0": self.motor.m_0,
+                "violation": self.violation if self.violation is not None else np.zeros(self.n)}
 
     def report(self, i: int = 0) -> dict:
         """The ``evaluate --json`` object of design ``i`` (docs/cli.md)."""
@@ -183,7 +189,59 @@ def evaluate(x, propellant: str, mission: Mission = DEFAULT_MISSION, record: boo
                       np.where(flight.reason != 0, FLIGHT_OFFSET + flight.reason,
                                np.where(~meets, int(Reason.MISSES_ORBIT), limits))).astype(np.int64)
     return Evaluation(propellant=motor.propellant, x=x, motor=motor, flight=flight, lam=lam, cost=c,
-                      meets_tolerances=meets, a_x_ok=a_x_ok, feasible=feasible, reason=reason, mission=mission)
+                      meets_tolerances=meets, a_x_ok=a_x_ok, feasible=feasible, reason=reason, mission=mission,
+                      violation=constraint_violation(x, motor, flight, reason, flew,
+                                                     load_table(prop.name)))
+
+
+#: motor reasons that leave nothing to measure: the design gets the flat cost
+_HARD_MOTOR = (MotorReason.OUT_OF_BOUNDS, MotorReason.NONFINITE, MotorReason.NONPOSITIVE)
+#: added to every broken rule's margin, so a rule broken by a hair still counts
+_BROKEN = 0.01
+
+
+def constraint_violation(x, motor: MotorResult, flight: TrajectoryResult, reason, flew, table) -> np.ndarray:
+    """How far each design whose cost is the flat ``mission.infeasible_cost`` is from
+    flying: what a graded penalty or Deb's feasibility-first comparison needs
+    (docs/optimizer.md, "Constraint handling"). Dimensionless, (N,):
+
+    * 0 where the design flies and its cost is Eq. 34 (whether it meets the orbit or not);
+    * a failed flight (the motor works): 0.1 + depth below the surface in lunar radii for
+      a coast arc through the Moon, 0.5 + depth for a burn into it, 1 otherwise, capped at 1;
+    * a broken motor rule: 1 + the sum over EVERY rule (not only the one ``reason`` names)
+      of its normalised margin + 0.01 when broken: (t_1 - t_b)/t_b for t_1 >= t_b,
+      (J_0 - 0.5)/0.5 for J_0 >= 0.5 (Sec. 2.1), D_e/D_c - 1 for D_e > D_c, |ln| of the
+      pressure and O/F ranges beyond the CEA table, 1 for no flow (Eq. 2 has no root);
+    * inf for designs out of bounds, non-finite or with a non-positive mass (nothing to measure).
+    """
+    n = x.shape[0]
+    b, dims = motor.ballistics, motor.structure.dims
+    t_1, t_b = DESIGN_SPACE.column(x, "t_1"), DESIGN_SPACE.column(x, "t_b")
+    with np.errstate(all="ignore"):
+        terms = [
+            np.where(t_1 >= t_b, (t_1 - t_b) / np.abs(t_b) + _BROKEN, 0.0),
+            np.where(b.J0 >= 0.5, (b.J0 - 0.5) / 0.5 + _BROKEN, 0.0),
+            np.where(dims["D_e"] > dims["D_c"], dims["D_e"] / dims["D_c"] - 1.0 + _BROKEN, 0.0),
+            np.where((b.flags & NO_FLOW) != 0, 1.0, 0.0),
+        ]
+        (pc_lo, pc_hi), (of_lo, of_hi) = b.p_c_range, b.of_range
+        outside = (np.maximum(0.0, np.log(table.p_min / pc_lo)) + np.maximum(0.0, np.log(pc_hi / table.p_max))
+                   + np.maximum(0.0, np.log(table.of_min / of_lo)) + np.maximum(0.0, np.log(of_hi / table.of_max)))
+        flagged = (motor.reason == MotorReason.OUTSIDE_TABLE) | ((b.flags & OUTSIDE_TABLE) != 0)
+        outside = np.where(np.isfinite(outside), outside, 1.0)
+        terms.append(np.where(flagged | (outside > 0), outside + _BROKEN, 0.0))
+        v_motor = np.zeros(n)
+        for t in terms:
+            v_motor += np.where(np.isfinite(t), t, 1.0)  # a margin that cannot be computed counts 1
+        per = np.where(np.isfinite(flight.periapsis_alt), flight.periapsis_alt, -R_MOON)
+        depth = -np.minimum(per, 0.0) / R_MOON
+    fr = reason - FLIGHT_OFFSET
+    v_flight = np.minimum(1.0, np.where(fr == FlightReason.HIT_SURFACE_COAST, 0.1 + depth,
+                                        np.where(fr == FlightReason.HIT_SURFACE_POWERED, 0.5 + depth, 1.0)))
+    motor_bad = (reason >= 1) & (reason < FLIGHT_OFFSET)
+    v = np.where(motor_bad, 1.0 + np.maximum(v_motor, _BROKEN), v_flight)
+    v = np.where(np.isin(reason, [int(r) for r in _HARD_MOTOR]), np.inf, v)
+    return np.where(flew, 0.0, v)
 
 
 def _safe_x(x, ok, propellant, mission=None):
@@ -216,6 +274,10 @@ class AscentProblem:
         self.lower, self.upper = DESIGN_SPACE.bounds(propellant, mission)
         self.names = DESIGN_SPACE.names
         self.infeasible_cost = mission.infeasible_cost
+        #: lowest cost a graded penalty may give a design that cannot fly (info key
+        #: ``violation`` > 0; :func:`model.optim.stepper.graded_cost`): half the flat cost,
+        #: far above any design that flies (Eq. 34 of the optima is 210-240)
+        self.penalty_floor = 0.5 * mission.infeasible_cost
 
     def __repr__(self):
         return f"AscentProblem({self.propellant!r}, mission={'default' if self.mission == DEFAULT_MISSION else 'custom'})"

@@ -56,27 +56,29 @@ DEFAULT_BUDGET = DEFAULT_PARTICLES * (DEFAULT_ITERATIONS + 1)
 
 RESULT_FORMAT = "lunar-ascent-result-1"
 
-#: Optimisers of :func:`run_optimization` (registry names): the paper's PSOGA (default) and
-#: CMA-ES, kept because it beats PSOGA on our model (docs/benchmarks.md, docs/reproduction.md).
+#: Optimisers of :func:`run_optimization` (registry names): PSOGA then CMA-ES (the default),
+#: the paper's PSOGA (repaired; its first reading as the preset "paper") and CMA-ES
+#: (docs/optimizer.md, docs/reproduction.md).
 ALGORITHMS = tuple(_REGISTRY)
 
 
-def default_options(particles: int | None = None, algorithm: str = DEFAULT_ALGORITHM, **changes):
-    """Options of a default run of ``algorithm``: its options' defaults, the population
-    ``particles`` (None: :data:`DEFAULT_PARTICLES` for the default algorithm, whose defaults
-    were measured on this problem; the options' own default for the others), ``changes``."""
+def default_options(particles: int | None = None, algorithm: str = DEFAULT_ALGORITHM, preset: str | None = None,
+                    **changes):
+    """Options of a default run of ``algorithm``: its options' defaults, its ``preset``
+    (e.g. PSOGA's "paper"), the population ``particles`` (None: the registry's default
+    population, :data:`DEFAULT_PARTICLES` for PSOGA and the default hybrid, whose defaults
+    were measured on this problem; the options' own default for CMA-ES), ``changes``."""
     alg = get_algorithm(algorithm)
-    if particles is None and alg.name == DEFAULT_ALGORITHM:
-        particles = DEFAULT_PARTICLES
-    return alg.make_options(particles, **changes)
+    if particles is None:
+        particles = alg.default_population
+    return alg.make_options(particles, preset=preset, **changes)
 
 
 def default_iterations(algorithm: str, population: int) -> int:
-    """Iterations of a run when none are given: :data:`DEFAULT_ITERATIONS` for the default
-    algorithm; for the others, as many as give the default run's evaluation budget
-    (:data:`DEFAULT_BUDGET`) with ``population`` designs per iteration."""
-    if get_algorithm(algorithm).name == DEFAULT_ALGORITHM:
-        return DEFAULT_ITERATIONS
+    """Iterations of a run when none are given: as many as give the default run's
+    evaluation budget (:data:`DEFAULT_BUDGET`) with ``population`` designs per iteration
+    (:data:`DEFAULT_ITERATIONS` at :data:`DEFAULT_PARTICLES`)."""
+    get_algorithm(algorithm)  # ValueError names an unknown one
     return budget_iterations(population, DEFAULT_BUDGET)
 
 

@@ -26,10 +26,16 @@ REGENERATE = "python tests/golden_runs.py"
 
 #: case name -> ``lunar-ascent optimize`` arguments (tiny populations: ~1 s each)
 CASES: dict[str, list[str]] = {
-    "psoga_lox-wax_N40_K4_s3": ["--propellant", "lox-wax", "--particles", "40", "--iterations", "4",
-                                "--seed", "3"],
-    "psoga_h2o2-hdpe_N60_K4_s2": ["--propellant", "h2o2-hdpe", "--particles", "60", "--iterations", "4",
-                                  "--seed", "2", "--set", "bounds=reflect"],
+    # PSOGA's first reading (preset "paper"): the default of version 0.1, unchanged since
+    "psoga_lox-wax_N40_K4_s3": ["--propellant", "lox-wax", "--algorithm", "psoga", "--preset", "paper",
+                                "--particles", "40", "--iterations", "4", "--seed", "3"],
+    "psoga_h2o2-hdpe_N60_K4_s2": ["--propellant", "h2o2-hdpe", "--algorithm", "psoga", "--preset", "paper",
+                                  "--particles", "60", "--iterations", "4", "--seed", "2", "--set", "bounds=reflect"],
+    # the repaired PSOGA and the default method (PSOGA -> CMA-ES), issue 10
+    "psoga-repaired_lox-wax_N40_K6_s1": ["--propellant", "lox-wax", "--algorithm", "psoga", "--particles", "40",
+                                         "--iterations", "6", "--seed", "1"],
+    "default_h2o2-hdpe_N40_K8_s0": ["--propellant", "h2o2-hdpe", "--particles", "40", "--iterations", "8",
+                                    "--seed", "0"],
     "cmaes_lox-wax_P24_K4_s2": ["--propellant", "lox-wax", "--algorithm", "cmaes", "--particles", "24",
                                 "--iterations", "4", "--seed", "2"],
 }

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from model.optim.checkpoint import CHECKPOINT_FORMAT
-from model.optim.psoga import PSOGA, PSOGAOptions, subgroup_sizes
+from model.optim.psoga import PSOGA, PSOGA_PRESETS, PSOGAOptions, subgroup_sizes
 from model.optim.types import EvalResult, IterationState, Problem
 
 
@@ -324,8 +324,8 @@ def test_subgroup_sizes_paper_shares():
 
 
 def test_challengers_created_after_four_stalled_iterations():
-    states = []
-    PSOGA(Flat(), small(), seed=0).run(12, callback=states.append)
+    states = []  # the paper's strict stall test and redrawn challengers (preset "paper")
+    PSOGA(Flat(), small(**PSOGA_PRESETS["paper"]), seed=0).run(12, callback=states.append)
     # iterations 1..4 do not improve -> challengers in iteration 5 (2 extra evaluations)
     created = [s.iteration for a, s in zip(states, states[1:]) if s.evaluations - a.evaluations == 62]
     assert created[0] == 5

@@ -90,14 +90,16 @@ def _add_common(p: argparse.ArgumentParser) -> None:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("optimize", help="optimise a design with PSOGA (Sec. 4.1) or CMA-ES; writes result.json",
+    p = sub.add_parser("optimize", help="optimise a design (PSOGA then CMA-ES by default, PSOGA of Sec. 4.1 or "
+                                        "CMA-ES); writes result.json",
                        description="Run an optimiser on the coupled motor + trajectory problem and write result.json "
                                    "(settings, best design, its report, per-iteration history).")
     _add_common(p)
     _add_algorithm(p)
     p.add_argument("--particles", type=_int_at_least(4), default=None,
-                   help=f"population N, PSO + GA (default {DEFAULT_PARTICLES}; the paper used 10,000), "
-                        f"or CMA-ES designs per generation (default {default_options(algorithm='cmaes').popsize})")
+                   help=f"population N per iteration: PSO + GA, also of the hybrid's CMA-ES stage (default "
+                        f"{DEFAULT_PARTICLES}; the paper used 10,000), or CMA-ES designs per generation "
+                        f"(default {default_options(algorithm='cmaes').popsize})")
     p.add_argument("--iterations", type=_int_at_least(0), default=None,
                    help=f"total iterations after the initial evaluation (default {DEFAULT_ITERATIONS}; CMA-ES: "
                         f"the same evaluation budget, {DEFAULT_PARTICLES} x {DEFAULT_ITERATIONS + 1} / population - 1)")
@@ -139,6 +141,10 @@ def _add_algorithm(p: argparse.ArgumentParser) -> None:
                    help="optimiser: " + ", ".join(f"{a.name} ({a.label})" for a in ALGORITHMS.values())
                         + f"; default {DEFAULT_ALGORITHM} (or the checkpoint's when resuming); --set applies to "
                           "its options (docs/optimizer.md)")
+    presets = sorted({name for a in ALGORITHMS.values() for name in a.presets})
+    p.add_argument("--preset", choices=presets, default=None,
+                   help="a named set of options applied before --set: 'paper' = the strict first reading of "
+                        "Sec. 4.1 (PSOGA version 0.1, for reproduction; docs/optimizer.md)")
 
 
 # --------------------------------------------------------------------------------------
@@ -157,7 +163,8 @@ def _options_from_args(args, particles: int | None):
         if k not in allowed:
             raise ValueError(f"--set {k}: not a {alg.options.__name__} field (another algorithm's option?); "
                              f"allowed: {', '.join(allowed)}")
-    return default_options(particles, alg.name, **dict(args.set_options))  # ValueError names a bad field
+    # ValueError names a bad field or a preset the algorithm does not have
+    return default_options(particles, alg.name, preset=getattr(args, "preset", None), **dict(args.set_options))
 
 
 def _resolve_out(args, propellant: str, seed: int, name: str, suffix: str) -> Path:
@@ -200,7 +207,7 @@ def run(args) -> int:
     if args.resume is not None:
         if not Path(args.resume).exists():
             raise ValueError(f"--resume {args.resume!r} does not exist")
-        if args.particles is not None or args.seed is not None or args.set_options:
+        if args.particles is not None or args.seed is not None or args.set_options or args.preset:
             raise ValueError("--resume takes the seed, --particles and options from the checkpoint; "
                              "give only --iterations (the total) and --out")
         seed_for_name = "resumed"

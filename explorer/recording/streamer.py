@@ -12,8 +12,8 @@ fields of :class:`model.optim.types.IterationState`. Each call logs, on the sequ
   errors relative to the mission tolerances as ``log10(dh/tol_h)``, ``log10(dv/tol_v)``,
   ``log10(dtheta/tol_theta)`` (<= 0 means inside; the errors span decades);
 * ``particles/<population>``: every population of the state (PSOGA: ``pso`` and ``ga``;
-  CMA-ES: ``cmaes``) in a 3-D projection of three design variables scaled to [0, 1]
-  (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost) (the first: viridis, larger
+  CMA-ES: ``cmaes``; PSOGA -> CMA-ES: the former, cleared at the switch, then the latter)
+  in a 3-D projection of three design variables scaled to [0, 1] (:data:`DEFAULT_CLOUD_AXES`), coloured by log10(cost) (the first: viridis, larger
   points; the second: magma, smaller points) and ``particles/best``;
 * only when the best design improved: that design is re-evaluated once with
   ``record=True`` and its ascent arc (``scene/best_arc``, km, one strip per flight phase,
@@ -178,6 +178,7 @@ class RerunStreamer:
         self.recording_id = str(recording_id) if recording_id is not None else str(uuid.uuid4())
         self.cloud_axes = tuple(cloud_axes)
         self._cloud_cols = [DESIGN_SPACE.index(n) for n in self.cloud_axes]
+        self._cloud_names: set[str] = set()  # populations logged so far (cleared when they end)
         self.cloud_max_points = cloud_max_points
         self.flush_every = flush_every
         self.on_best = on_best
@@ -333,6 +334,11 @@ class RerunStreamer:
     def _log_cloud(self, st) -> None:
         cols = self._cloud_cols
         pops = [(name, p) for name, p in st.populations.items() if p.cost.size]
+        # a population that ends (the hybrid's swarm and GA when CMA-ES takes over) is
+        # cleared, so the cloud shows the run as it is now
+        for name in sorted(self._cloud_names - {name for name, _ in pops}):
+            self.rec.log(f"particles/{name}", rr.Clear(recursive=False))
+        self._cloud_names = {name for name, _ in pops}
         if not pops:
             return
         allc = np.concatenate([p.cost for _, p in pops])

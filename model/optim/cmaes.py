@@ -48,7 +48,7 @@ import numpy as np
 from .stepper import OptionsMixin, SteppingOptimizer
 from .types import IterationState, Population, Problem, json_scalar
 
-__all__ = ["CMAES", "CMAESOptions", "budget_iterations"]
+__all__ = ["CMAES", "CMAESOptions", "budget_iterations", "new_strategy"]
 
 _X0_MODES = ("random_best", "center")
 
@@ -107,6 +107,29 @@ class CMAESOptions(OptionsMixin):
 
 
 
+def new_strategy(mean: np.ndarray, sigma0: float, popsize: int, randn, active: bool = True, stds=None,
+                 endless: bool = False):
+    """A pycma strategy in the unit box (``bounds = [0, 1]``, pycma's BoundTransform),
+    sampling with ``randn`` (a bound method of our own RandomState: see the module doc)
+    and silent. ``stds`` (d,) scales sigma0 per variable (pycma's ``CMA_stds``).
+    ``endless`` switches off pycma's termination tests on the cost (tolfun, tolx, flat
+    fitness, stagnation): a stage that has a fixed budget keeps sampling to its end."""
+    import cma  # imported here: PSOGA users do not need the package
+
+    opts = {
+        "popsize": int(popsize), "bounds": [0.0, 1.0], "seed": math.nan, "randn": randn,
+        "CMA_active": bool(active), "verbose": -9, "verb_disp": 0, "verb_log": 0,
+        "verb_filenameprefix": os.devnull,
+    }
+    if stds is not None:
+        opts["CMA_stds"] = [float(v) for v in stds]
+    if endless:
+        opts.update(tolfun=0, tolx=0, tolfunhist=0, tolstagnation=10 ** 9, tolflatfitness=10 ** 9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
+        return cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), float(sigma0), opts)
+
+
 def budget_iterations(popsize: int, evaluations: int) -> int:
     """Iterations K after iteration 0 such that ``popsize * (K + 1)`` is closest to
     ``evaluations`` (at least 0): the same budget with another population."""
@@ -148,17 +171,7 @@ class CMAES(SteppingOptimizer):
 
     # ---------------------------------------------------------------- helpers
     def _new_strategy(self, mean: np.ndarray):
-        import cma  # imported here: PSOGA users do not need the package
-
-        o = self.options
-        opts = {
-            "popsize": self.popsize, "bounds": [0.0, 1.0], "seed": math.nan, "randn": self._rs.randn,
-            "CMA_active": bool(o.active), "verbose": -9, "verb_disp": 0, "verb_log": 0,
-            "verb_filenameprefix": os.devnull,
-        }
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
-            self.es = cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), o.sigma0, opts)
+        self.es = new_strategy(mean, self.options.sigma0, self.popsize, self._rs.randn, self.options.active)
 
     # ---------------------------------------------------------------- iterations
     def step(self) -> IterationState:

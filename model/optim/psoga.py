@@ -33,10 +33,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .stepper import OptionsMixin, SteppingOptimizer
+from .stepper import CONSTRAINT_MODES, OptionsMixin, SteppingOptimizer
 from .types import IterationState, Population, Problem, json_scalar
 
-__all__ = ["PSOGA", "PSOGAOptions", "subgroup_sizes"]
+__all__ = ["PSOGA", "PSOGAOptions", "PSOGA_PRESETS", "subgroup_sizes"]
 
 
 # --------------------------------------------------------------------------------------
@@ -45,6 +45,20 @@ __all__ = ["PSOGA", "PSOGAOptions", "subgroup_sizes"]
 _BOUND_MODES = ("clip", "reflect", "random")
 _RANDOM_MODES = ("per_dimension", "per_particle")
 _CROSSOVERS = ("single_point", "two_point", "uniform")
+_STALL_TESTS = ("strict", "relative")
+_CHALLENGERS = ("redraw", "mix")
+_LEADERS = ("best", "aging")
+
+#: Named option sets (``lunar-ascent optimize --algorithm psoga --preset NAME``). "paper"
+#: is the strict first reading of Sec. 4.1 that version 0.1 ran by default: random factors
+#: per dimension, inertia 0.8, a stall = 4 iterations without any strict decrease, challengers
+#: redrawn from the best (ALC-PSO construction) and promoted only when they beat the overall
+#: best, flat 1e6 for every design that cannot fly. The defaults are the repaired method
+#: (docs/optimizer.md, "Repairs of issue 10").
+PSOGA_PRESETS: dict[str, dict] = {
+    "paper": dict(random_coefficients="per_dimension", inertia=0.8, stall_test="strict", challengers="redraw",
+                  leader="best", pbest_reset_after=None, constraints="flat"),
+}
 
 
 @dataclass(frozen=True)
@@ -59,16 +73,43 @@ class PSOGAOptions(OptionsMixin):
 
     PSO (velocity v = r1 w v + r2 c1 (pbest - x) + r3 c2 (leader - x))
     ---------------------------------------------------------------------
-    inertia (w), cognitive (c1), social (c2) : coefficients.
-    random_coefficients : "per_dimension" (r drawn per particle and per dimension) or
-        "per_particle" (one r per particle and term).
+    inertia (w), cognitive (c1), social (c2) : coefficients. Default w = 1.4: with one
+        random factor per term (E[r1] = 0.5) the mean inertia is 0.7 (measured: 0.4529 ->
+        0.4567 / 0.4443 -> 0.4499 on LOX/Wax seeds 0 / 1 against w = 0.8).
+    random_coefficients : "per_particle" (default: one r per particle and term, the
+        literal reading of "each velocity component is multiplied by a random number",
+        v_in, v_c and v_s being the components) or "per_dimension" (r per particle and
+        dimension, the first reading).
     initial_velocity : initial v ~ U(-a, a) per component, a in unit-box widths.
     velocity_clamp : |v| per component is limited to this (unit-box widths); None = off.
     bounds : "clip" (clip x to [0, 1] and zero that velocity component), "reflect"
         (mirror x, reverse the velocity component) or "random" (redraw the component
         uniformly, zero its velocity).
     s1_share, s2_share : sizes of S1 (leader GA best) and S2 (leader PSO best) [paper 0.1].
-    pso_stall_iterations : stall length that creates challengers [paper 4].
+    pso_stall_iterations : stall window W that creates challengers [paper 4].
+    stall_test : "relative" (default: the swarm best improved by no more than
+        ``stall_rtol`` x |best| over the last W iterations, and W iterations have passed
+        since the last challenge) or "strict" (W iterations in a row without any strict
+        decrease; after iteration 30 the best creeps down by ~2e-5 in most iterations, so
+        this fires 1-9 times per run).
+    stall_rtol : relative improvement over the window below which the swarm has stalled.
+    challengers : "mix" (default: challenger 1 = the good point farthest from the leader,
+        among the best ``challenger_pool`` share of personal bests and GA individuals, i.e.
+        another basin; challenger 2 = the leader plus a normal perturbation of standard
+        deviation ``perturb_scale`` x the spread of S3 per variable, at least
+        ``perturb_floor``) or "redraw" (a copy of the best with 1/d of its coordinates
+        redrawn uniformly: ALC-PSO's construction, which starts at cost 400-1e6 against a
+        best of 225-242 and hardly ever competes).
+    challenger_pool, perturb_scale, perturb_floor : see ``challengers``.
+    leader : "aging" (default: S3 follows an aging leader in the ALC-PSO sense: the best
+        point S3 has found since the leader was installed; it has an age and a lifespan
+        (start ``leader_lifespan``, +2 per iteration it improves by more than stall_rtol,
+        -1 per iteration it does not improve, within [1, ``leader_lifespan_max``]); an old
+        leader starts a challenge as a stall does; a challenger takes the lead when it
+        beats the leader, or at the end of its trial when its followers improved their
+        personal bests more often than the leader's followers) or "best" (S3 follows the
+        overall best; a challenger is promoted only if it beats the overall best).
+    leader_lifespan, leader_lifespan_max : see ``leader``.
     challenger_share : each challenger's follower subset, share of S3 [paper 0.125].
     kick_share : share of S3 given a velocity kick [paper 0.25].
     kick_sigma : standard deviation of the kick (unit-box widths).
@@ -96,16 +137,24 @@ class PSOGAOptions(OptionsMixin):
     nan_cost : finite cost given to non-finite results; None = problem.infeasible_cost if
         defined, else 1e6 (:data:`model.optim.types.DEFAULT_NAN_COST`).
     improvement_rtol : a best counts as improved when it falls by more than
-        rtol * |best| (0 = any strict decrease). Used by both stall counters.
+        rtol * |best| (0 = any strict decrease). Used by the GA's stall counter and by
+        the strict stall test.
+    pbest_reset_after : at this iteration, personal bests that still cannot be scored
+        (cost >= the problem's penalty floor: 3-11 % of them at iteration 100 otherwise,
+        stuck at their infeasible starting point) are set to the leader; None = never.
+    constraints : "graded" (default: a design that cannot fly costs more the further it
+        is from flying, from the problem's info key ``violation``;
+        :func:`model.optim.stepper.graded_cost`) or "flat" (the problem's cost, 1e6 for
+        every such design). Designs that fly keep Eq. 34 either way.
     """
 
     particles: int = 10_000
     pso_share: float = 0.5
     # PSO
-    inertia: float = 0.8
+    inertia: float = 1.4
     cognitive: float = 1.5
     social: float = 1.5
-    random_coefficients: str = "per_dimension"
+    random_coefficients: str = "per_particle"
     initial_velocity: float = 0.1
     velocity_clamp: float | None = 0.5
     bounds: str = "clip"
@@ -117,6 +166,15 @@ class PSOGAOptions(OptionsMixin):
     kick_sigma: float = 0.1
     challenger_redraw_prob: float | None = None
     challenger_lifespan: int = 4
+    stall_test: str = "relative"
+    stall_rtol: float = 1e-3
+    challengers: str = "mix"
+    challenger_pool: float = 0.1
+    perturb_scale: float = 1.0
+    perturb_floor: float = 0.01
+    leader: str = "aging"
+    leader_lifespan: int = 10
+    leader_lifespan_max: int = 60
     # GA
     bits_per_variable: int = 16
     gray_code: bool = True
@@ -132,10 +190,12 @@ class PSOGAOptions(OptionsMixin):
     # robustness
     nan_cost: float | None = None
     improvement_rtol: float = 0.0
+    pbest_reset_after: int | None = 20
+    constraints: str = "graded"
 
     def __post_init__(self):
         def bad(name, allowed):
-            raise ValueError(f"PSOGAOptions.{name} = {getattr(self, name)!r} is not allowed; {allowed}")
+            raise ValueError(f"{type(self).__name__}.{name} = {getattr(self, name)!r} is not allowed; {allowed}")
 
         if not isinstance(self.particles, (int, np.integer)) or self.particles < 4:
             bad("particles", "need an integer >= 4")
@@ -144,7 +204,7 @@ class PSOGAOptions(OptionsMixin):
             if not (0.0 < v < 1.0):
                 bad(name, "need 0 < value < 1")
         for name in ("s1_share", "s2_share", "challenger_share", "kick_share", "exchange_share",
-                     "boosted_share", "crossover_prob"):
+                     "boosted_share", "crossover_prob", "challenger_pool"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
                 bad(name, "need 0 <= value <= 1")
@@ -154,7 +214,7 @@ class PSOGAOptions(OptionsMixin):
             bad("kick_share", f"2*challenger_share + kick_share must be <= 1 "
                               f"(challenger_share = {self.challenger_share})")
         for name in ("inertia", "cognitive", "social", "initial_velocity", "kick_sigma",
-                     "improvement_rtol"):
+                     "improvement_rtol", "stall_rtol", "perturb_scale", "perturb_floor"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 bad(name, "need a finite number >= 0")
@@ -166,8 +226,17 @@ class PSOGAOptions(OptionsMixin):
             bad("bounds", f"allowed: {', '.join(_BOUND_MODES)}")
         if self.crossover not in _CROSSOVERS:
             bad("crossover", f"allowed: {', '.join(_CROSSOVERS)}")
+        for name, allowed in (("stall_test", _STALL_TESTS), ("challengers", _CHALLENGERS), ("leader", _LEADERS),
+                              ("constraints", CONSTRAINT_MODES)):
+            if getattr(self, name) not in allowed:
+                bad(name, f"allowed: {', '.join(allowed)}")
+        if self.pbest_reset_after is not None and (isinstance(self.pbest_reset_after, bool) or not isinstance(
+                self.pbest_reset_after, (int, np.integer)) or self.pbest_reset_after < 1):
+            bad("pbest_reset_after", "need None or an integer >= 1")
+        if self.leader_lifespan_max < self.leader_lifespan:
+            bad("leader_lifespan_max", f"need >= leader_lifespan ({self.leader_lifespan})")
         for name in ("pso_stall_iterations", "challenger_lifespan", "ga_stall_iterations",
-                     "tournament_size"):
+                     "tournament_size", "leader_lifespan", "leader_lifespan_max"):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or v < 1:
                 bad(name, "need an integer >= 1")
@@ -241,6 +310,8 @@ class PSOGA(SteppingOptimizer):
     def __init__(self, problem: Problem, options: PSOGAOptions | None = None, seed: int = 0,
                  evaluator: Callable[[np.ndarray], Any] | None = None):
         self._setup(problem, options, seed, evaluator)
+        if type(self.options) is not PSOGAOptions:  # e.g. HybridOptions: that is another algorithm
+            raise ValueError(f"options = {type(self.options).__name__}(...) is not a PSOGAOptions")
 
         o = self.options
         self.sizes = subgroup_sizes(o.particles, o)
@@ -260,6 +331,13 @@ class PSOGA(SteppingOptimizer):
         self.pso_stall = 0
         self.ga_stall = 0
         self.challenge_age = 0  # 0: no challenge running
+        # aging leader of S3 (option leader = "aging"; otherwise S3 follows best_x)
+        self.leader_cost = math.inf
+        self.leader_age = 0
+        self.leader_life = o.leader_lifespan
+        self.since_challenge = 10 ** 9  # iterations since the last challenge started
+        self.ch_improved = np.zeros(3)  # personal-best improvements of S3,1 / S3,2 / the leader's followers
+        self.counts = dict(challenges=0, promotions=0, takeovers=0, pbest_resets=0)
 
     # ---------------------------------------------------------------- index sets
     def _build_index_sets(self):
@@ -309,6 +387,68 @@ class PSOGA(SteppingOptimizer):
         if not math.isfinite(old):
             return new < old
         return new < old - self.options.improvement_rtol * abs(old)
+
+    def _stalled(self) -> bool:
+        """Has the swarm stalled (option ``stall_test``)?"""
+        o = self.options
+        W = o.pso_stall_iterations
+        if o.stall_test == "strict":
+            return self.pso_stall >= W
+        if self.since_challenge < W or len(self.history) <= W:
+            return False
+        old, new = self.history[-1 - W]["pso_best_cost"], self.pso_best_cost
+        return (old - new) <= o.stall_rtol * abs(new)
+
+    def _s3_leader(self) -> np.ndarray:
+        return self.leader_x if self.options.leader == "aging" else self.best_x
+
+    def _install_leader(self, x: np.ndarray, cost: float) -> None:
+        self.leader_x, self.leader_cost = np.array(x, dtype=float), float(cost)
+        self.leader_age, self.leader_life = 0, self.options.leader_lifespan
+
+    def _end_trial(self) -> None:
+        """ALC-PSO at the end of a challenge: the challenger whose followers improved their
+        personal bests most often (per follower) takes the lead if that beats the leader's
+        followers, even if it is worse than the leader; otherwise the leader gets a new life."""
+        sizes = np.maximum(1, [self.idx_s31.size, self.idx_s32.size, self.idx_unchanged.size])
+        power = self.ch_improved / sizes
+        kk = int(np.argmax(power[:2]))
+        if power[kk] > power[2]:
+            self._install_leader(self.ch_x[kk], self.ch_cost[kk])
+            self.counts["takeovers"] += 1
+        else:
+            self.leader_age = 0
+
+    def _make_challengers(self) -> np.ndarray:
+        """Two challengers (2, d) in the unit box (option ``challengers``)."""
+        o, d = self.options, self.d
+        lead = self._s3_leader()
+        if o.challengers == "redraw":
+            ch_x = np.repeat(lead[None, :], 2, axis=0)
+            redraw = self.rng.random((2, d)) < self.redraw_prob
+            force = self.rng.integers(0, d, size=2)  # at least one coordinate per challenger
+            redraw[np.arange(2), force] = True
+            return np.where(redraw, self.rng.random((2, d)), ch_x)
+        # mix: a good point far from the leader (another basin) and a perturbed leader
+        xs = np.concatenate([self.pbest_x, self.ga_x])
+        cs = np.concatenate([self.pbest_cost, self.ga_cost])
+        m = max(1, int(math.ceil(o.challenger_pool * cs.size)))
+        good = xs[np.argsort(cs, kind="stable")[:m]]
+        far = good[int(np.argmax(np.linalg.norm(good - lead, axis=1)))]
+        sd = np.maximum(o.perturb_scale * self.pso_x[self.idx_s3].std(axis=0), o.perturb_floor)
+        near = np.clip(lead + self.rng.normal(0.0, 1.0, d) * sd, 0.0, 1.0)
+        return np.array([far, near])
+
+    def top_points(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` best distinct points the optimiser holds (personal bests, GA
+        population, bests) in the unit box, best first: (x (k, d), cost (k,))."""
+        xs = np.concatenate([self.pbest_x, self.ga_x, self.best_x[None], self.pso_best_x[None]])
+        cs = np.concatenate([self.pbest_cost, self.ga_cost, [self.best_cost, self.pso_best_cost]])
+        order = np.argsort(cs, kind="stable")
+        xs, cs = xs[order], cs[order]
+        _, first = np.unique(xs, axis=0, return_index=True)
+        keep = np.sort(first)[:k]
+        return xs[keep], cs[keep]
 
     def _row_info(self, info: dict, row: int) -> dict:
         return {k: json_scalar(v[row]) for k, v in info.items()}
@@ -375,6 +515,7 @@ class PSOGA(SteppingOptimizer):
             self.best_x, self.best_cost = x[ip].copy(), self.pso_best_cost
         self.best_info = self._row_info(info, row)
         self.ch_x = np.zeros((2, self.d)); self.ch_cost = np.full(2, np.inf)
+        self.leader_x, self.leader_cost = self.best_x.copy(), self.best_cost
         self.evaluations += u.shape[0]
         self.nonfinite += nbad
         self.iteration = 0
@@ -400,13 +541,15 @@ class PSOGA(SteppingOptimizer):
         d, n_pso, n_ga = self.d, self.n_pso, self.n_ga
 
         # ---- PSO move (uses bests recorded up to the previous iteration)
-        new_challenge = self.challenge_age == 0 and self.pso_stall >= o.pso_stall_iterations
+        aging = o.leader == "aging"
+        aged = aging and self.leader_age >= self.leader_life
+        stalled = self._stalled()
+        new_challenge = self.challenge_age == 0 and (stalled or aged)
         if new_challenge:
-            ch_x = np.repeat(self.best_x[None, :], 2, axis=0)
-            redraw = self.rng.random((2, d)) < self.redraw_prob
-            force = self.rng.integers(0, d, size=2)  # at least one coordinate per challenger
-            redraw[np.arange(2), force] = True
-            ch_x = np.where(redraw, self.rng.random((2, d)), ch_x)
+            ch_x = self._make_challengers()
+            self.counts["challenges"] += 1
+            self.since_challenge = 0
+            self.ch_improved = np.zeros(3)
         else:
             ch_x = self.ch_x
         challenge_on = new_challenge or self.challenge_age > 0
@@ -414,7 +557,7 @@ class PSOGA(SteppingOptimizer):
         leader = np.empty((n_pso, d))
         leader[self.idx_s1] = self.ga_best_x
         leader[self.idx_s2] = self.pso_best_x
-        leader[self.idx_s3] = self.best_x
+        leader[self.idx_s3] = self._s3_leader()
         if challenge_on:
             leader[self.idx_s31] = ch_x[0]
             leader[self.idx_s32] = ch_x[1]
@@ -449,6 +592,12 @@ class PSOGA(SteppingOptimizer):
         improved = pc < self.pbest_cost
         pbest_x = np.where(improved[:, None], x, self.pbest_x)
         pbest_cost = np.where(improved, pc, self.pbest_cost)
+        if o.pbest_reset_after is not None and self.iteration + 1 == o.pbest_reset_after:
+            # personal bests that still cannot be scored (stuck at an infeasible start)
+            stuck = pbest_cost >= self.penalty_floor
+            pbest_x[stuck] = self._s3_leader()
+            pbest_cost[stuck] = self.leader_cost if aging else self.best_cost
+            self.counts["pbest_resets"] += int(stuck.sum())
         self.pso_x, self.pso_v, self.pso_cost = x, v, pc
         self.pbest_x, self.pbest_cost = pbest_x, pbest_cost
         cand_rows = [int(np.argmin(pc))]
@@ -466,21 +615,44 @@ class PSOGA(SteppingOptimizer):
         self.pso_stall = 0 if self._improved(self.pso_best_cost, old_pso_best) else self.pso_stall + 1
         pso_row = cand_rows[j]
 
+        # the aging leader: the best point S3 found since it was installed
+        old_leader = self.leader_cost
+        if aging:
+            s3 = self.idx_s3
+            m = int(np.argmin(pc[s3]))
+            if pc[s3][m] < self.leader_cost:
+                self.leader_cost, self.leader_x = float(pc[s3][m]), x[s3][m].copy()
+
         # challenge bookkeeping: each challenger moves to the best point its followers found
         if challenge_on:
+            self.ch_improved += [improved[self.idx_s31].sum(), improved[self.idx_s32].sum(),
+                                 improved[self.idx_unchanged].sum()]
             for kk, idx in enumerate((self.idx_s31, self.idx_s32)):
                 if idx.size:
                     m = int(np.argmin(pc[idx]))
                     if pc[idx][m] < self.ch_cost[kk]:
                         self.ch_cost[kk] = float(pc[idx][m]); self.ch_x[kk] = x[idx][m]
-            if min(self.ch_cost) < best_before:
-                self.challenge_age = 0  # promoted: it is now the overall best, i.e. the leader
+            if min(self.ch_cost) < (min(best_before, self.leader_cost) if aging else best_before):
+                self.challenge_age = 0  # promoted: it leads S3 (it is the overall best, or the new leader)
+                self.counts["promotions"] += 1
+                if aging:
+                    kk = int(np.argmin(self.ch_cost))
+                    self._install_leader(self.ch_x[kk], self.ch_cost[kk])
             else:
                 self.challenge_age += 1
                 if self.challenge_age >= o.challenger_lifespan:
-                    self.challenge_age = 0  # retired: followers return to the leader
+                    self.challenge_age = 0  # the trial ends: followers return to the leader
+                    if aging:
+                        self._end_trial()
             if new_challenge:
                 self.pso_stall = 0  # stall counted afresh after a challenge starts
+        self.since_challenge += 1
+        if aging:
+            self.leader_age += 1
+            if self.leader_cost < old_leader - o.stall_rtol * abs(old_leader):
+                self.leader_life = min(o.leader_lifespan_max, self.leader_life + 2)
+            elif not self.leader_cost < old_leader:
+                self.leader_life = max(1, self.leader_life - 1)
 
         # ---- commit GA (elitism: best old individuals replace worst children if better)
         old_genes, old_cost, old_x = self.ga_genes, self.ga_cost, self.ga_x
@@ -580,6 +752,9 @@ class PSOGA(SteppingOptimizer):
             challengers_active=self.challenge_age > 0,
             wall_s=self.wall_s, eval_wall_s=t_eval,
         )
+        if self.options.leader == "aging":
+            rec.update(leader_cost=self.leader_cost, leader_age=self.leader_age, leader_life=self.leader_life)
+        rec.update(self.counts)
         if "lambda" in self.best_info:
             rec["best_lambda"] = self.best_info["lambda"]
         self.history.append(rec)
@@ -596,16 +771,19 @@ class PSOGA(SteppingOptimizer):
             wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
             extras=dict(pso_best_cost=self.pso_best_cost, ga_best_cost=self.ga_best_cost,
                         challengers_active=self.challenge_age > 0, challenger_x=ch,
-                        pso_stall=self.pso_stall, ga_stall=self.ga_stall),
+                        pso_stall=self.pso_stall, ga_stall=self.ga_stall, leader_cost=self.leader_cost,
+                        **self.counts),
         )
         self._last_state = st
         return st
 
     # ---------------------------------------------------------------- checkpoints
     _ARRAYS = ("pso_x", "pso_v", "pso_cost", "pbest_x", "pbest_cost", "ga_genes", "ga_x",
-               "ga_cost", "ga_best_genes", "ga_best_x", "pso_best_x", "best_x", "ch_x", "ch_cost")
+               "ga_cost", "ga_best_genes", "ga_best_x", "pso_best_x", "best_x", "ch_x", "ch_cost",
+               "leader_x", "ch_improved")
     _SCALARS = ("iteration", "evaluations", "nonfinite", "wall_s", "pso_stall", "ga_stall",
-                "challenge_age", "pso_best_cost", "ga_best_cost", "best_cost")
+                "challenge_age", "pso_best_cost", "ga_best_cost", "best_cost", "leader_cost", "leader_age",
+                "leader_life", "since_challenge", "counts")
 
     def _checkpoint_state(self) -> tuple[dict, dict]:
         """Arrays under their attribute names; the PCG64 state, counters, bests, best_info and
@@ -614,14 +792,23 @@ class PSOGA(SteppingOptimizer):
                     **{k: getattr(self, k) for k in self._SCALARS})
         return meta, {k: getattr(self, k) for k in self._ARRAYS}
 
+    #: state added in version 0.2 (issue 10): what a checkpoint of an earlier version lacks
+    _NEW_IN_0_2 = ("leader_x", "ch_improved", "leader_cost", "leader_age", "leader_life", "since_challenge",
+                   "counts")
+
     def _restore(self, meta: dict, arrays: dict, path) -> None:
-        missing = [k for k in self._ARRAYS if k not in arrays]
+        missing = [k for k in self._ARRAYS if k not in arrays and k not in self._NEW_IN_0_2]
         if missing:
             raise ValueError(f"checkpoint path = {str(path)!r} lacks the PSOGA arrays {missing}")
         for k in self._ARRAYS:
-            setattr(self, k, arrays[k])
+            if k in arrays:
+                setattr(self, k, arrays[k])
         for k in self._SCALARS:
-            setattr(self, k, meta[k])
+            if k in meta:
+                setattr(self, k, meta[k])
+        if "leader_x" not in arrays:  # an earlier version's checkpoint: its leader was the best
+            self.leader_x, self.leader_cost = self.best_x.copy(), self.best_cost
+        self.counts = dict(self.counts)
         self.best_info = meta["best_info"]
         self.history = meta["history"]
         self.rng.bit_generator.state = meta["rng"]

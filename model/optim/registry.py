@@ -8,14 +8,15 @@ row to :data:`ALGORITHMS` (docs/architecture.md, "Adding an optimiser").
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
-from typing import Any, Callable
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from .checkpoint import read_header
 from .cmaes import CMAES, CMAESOptions
-from .psoga import PSOGA, PSOGAOptions
+from .hybrid import PSOGACMAES, HybridOptions
+from .psoga import PSOGA, PSOGA_PRESETS, PSOGAOptions
 
 __all__ = ["ALGORITHMS", "DEFAULT_ALGORITHM", "Algorithm", "algorithm_of", "checkpoint_algorithm",
            "checkpoint_options", "get_algorithm"]
@@ -31,6 +32,9 @@ class Algorithm:
     options : its options dataclass.
     population_field : the options field that is the population per iteration (what the
         CLI's ``--particles`` sets).
+    default_population : the population of a run that names none (None: the options'
+        own default).
+    presets : named sets of option values (``--preset NAME``), e.g. PSOGA's "paper".
     """
 
     name: str
@@ -38,11 +42,19 @@ class Algorithm:
     optimizer: type
     options: type
     population_field: str
+    default_population: int | None = None
+    presets: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
-    def make_options(self, population: int | None = None, **changes):
-        """Options with their defaults, ``population`` (if given) and ``changes`` applied;
-        ValueError names an unknown or bad field."""
+    def make_options(self, population: int | None = None, preset: str | None = None, **changes):
+        """Options with their defaults, the ``preset``'s values, ``population`` (if given)
+        and ``changes`` applied, in that order; ValueError names an unknown preset or an
+        unknown or bad field."""
         d = self.options().to_dict()
+        if preset is not None:
+            if preset not in self.presets:
+                raise ValueError(f"preset = {preset!r} is not a preset of algorithm {self.name!r}; allowed: "
+                                 f"{', '.join(self.presets) or 'none'}")
+            d.update(self.presets[preset])
         if population is not None:
             d[self.population_field] = population
         unknown = sorted(set(changes) - set(d))
@@ -63,13 +75,21 @@ class Algorithm:
         return self.optimizer.from_checkpoint(path, problem, evaluator=evaluator)
 
 
+#: Population of a PSOGA or hybrid run that names none (docs/reproduction.md, "Choosing
+#: the defaults"); the paper's 10,000 is PSOGAOptions' own default.
+_DEFAULT_PARTICLES = 2000
+
 #: name -> algorithm, the default first
 ALGORITHMS: dict[str, Algorithm] = {
-    "psoga": Algorithm("psoga", "PSOGA (paper Sec. 4.1)", PSOGA, PSOGAOptions, "particles"),
+    "psoga-cmaes": Algorithm("psoga-cmaes", "PSOGA then CMA-ES (Sec. 4.1 + refinement)", PSOGACMAES, HybridOptions,
+                             "particles", _DEFAULT_PARTICLES, {"paper": PSOGA_PRESETS["paper"]}),
+    "psoga": Algorithm("psoga", "PSOGA (paper Sec. 4.1, repaired)", PSOGA, PSOGAOptions, "particles",
+                       _DEFAULT_PARTICLES, PSOGA_PRESETS),
     "cmaes": Algorithm("cmaes", "CMA-ES (pycma)", CMAES, CMAESOptions, "popsize"),
 }
-#: the paper's optimiser
-DEFAULT_ALGORITHM = "psoga"
+#: the method that reaches the best designs at the default budget (docs/reproduction.md,
+#: "The default method"): PSOGA, then CMA-ES from its best
+DEFAULT_ALGORITHM = "psoga-cmaes"
 
 
 def get_algorithm(name: str | None) -> Algorithm:
@@ -81,9 +101,10 @@ def get_algorithm(name: str | None) -> Algorithm:
 
 
 def algorithm_of(options) -> Algorithm:
-    """The algorithm whose options class ``options`` is an instance of."""
+    """The algorithm whose options class ``options`` is (exactly: HybridOptions extends
+    PSOGAOptions)."""
     for alg in ALGORITHMS.values():
-        if isinstance(options, alg.options):
+        if type(options) is alg.options:
             return alg
     raise ValueError(f"options = {options!r} are not the options of a known algorithm "
                      f"({', '.join(a.options.__name__ for a in ALGORITHMS.values())})")

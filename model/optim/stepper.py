@@ -26,7 +26,24 @@ import numpy as np
 from .checkpoint import read_checkpoint, write_checkpoint
 from .types import DEFAULT_NAN_COST, OptimizeResult
 
-__all__ = ["OptionsMixin", "SteppingOptimizer", "check_count", "check_resumed"]
+__all__ = ["CONSTRAINT_MODES", "OptionsMixin", "SteppingOptimizer", "check_count", "check_resumed", "graded_cost"]
+
+#: values of the options field ``constraints`` (PSOGA and the hybrid)
+CONSTRAINT_MODES = ("flat", "graded")
+
+
+def graded_cost(cost: np.ndarray, violation: np.ndarray, floor: float, ceiling: float) -> np.ndarray:
+    """Graded penalty (feasibility-first, as one scalar): a row with a finite violation
+    v > 0 (a design that cannot be scored, info key ``violation`` of the problem) costs
+    ``floor + (ceiling - floor) v / (1 + v)``: always in [floor, ceiling), increasing with
+    v, so of two such designs the one closer to working is preferred and every one stays
+    worse than a design scored below ``floor``. Rows with v == 0 keep their cost; rows
+    with v = inf (nothing to measure) keep theirs (the flat penalty)."""
+    v = np.asarray(violation, dtype=float)
+    graded = (v > 0) & np.isfinite(v)
+    with np.errstate(all="ignore"):
+        g = floor + (ceiling - floor) * (v / (1.0 + v))
+    return np.where(graded, g, cost)
 
 
 def check_count(name: str, value, minimum: int) -> int:
@@ -124,6 +141,12 @@ class SteppingOptimizer:
         nan_cost = self.options.nan_cost
         self.nan_cost = float(nan_cost) if nan_cost is not None else \
             float(getattr(problem, "infeasible_cost", DEFAULT_NAN_COST))
+        # graded penalties (option ``constraints = "graded"``) lie in [penalty_floor, nan_cost)
+        floor = getattr(problem, "penalty_floor", None)
+        self.penalty_floor = float(floor) if floor is not None else 0.5 * self.nan_cost
+        if not self.penalty_floor < self.nan_cost:
+            raise ValueError(f"problem.penalty_floor = {self.penalty_floor} must be below the flat cost "
+                             f"({self.nan_cost})")
         # counters of every algorithm; iteration becomes 0 after the initial evaluation
         self.initialized = False
         self.iteration = -1
@@ -176,6 +199,8 @@ class SteppingOptimizer:
         nbad = int(bad.sum())
         if nbad:
             cost = np.where(bad, self.nan_cost, cost)
+        if getattr(self.options, "constraints", "flat") == "graded" and "violation" in info:
+            cost = np.where(bad, cost, graded_cost(cost, info["violation"], self.penalty_floor, self.nan_cost))
         return cost, info, nbad
 
     @staticmethod
