@@ -1,5 +1,6 @@
-"""PSOGA against pygmo's pso_gen, sga, sade and cmaes on the same ascent problem, through
-the same batch evaluator, with the same evaluation budget (docs/benchmarks.md).
+"""Our optimisers (PSOGA -> CMA-ES, the repaired PSOGA, PSOGA's paper preset) against
+pygmo's pso_gen, sga, sade and cmaes on the same ascent problem, through the same batch
+evaluator, with the same evaluation budget (docs/benchmarks.md).
 
     python benchmarks/pygmo_compare.py --propellant lox-wax --particles 1000 --iterations 100 \
         --seeds 0,1,2,3,4 --json out/pygmo_lox-wax.json
@@ -35,7 +36,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from model.evaluate import AscentProblem  # noqa: E402
-from model.optim.psoga import PSOGA  # noqa: E402
+from model.optim.registry import get_algorithm  # noqa: E402
 from model.jsonio import dumps, write_json_atomic  # noqa: E402
 from model.study import default_options  # noqa: E402
 
@@ -167,14 +168,20 @@ def run_pygmo(name: str, propellant: str, particles: int, iterations: int, seed:
     return _row(name, seed, tr, wall, pop_best=float(pop.champion_f[0]), x=pop.champion_x)
 
 
-def run_psoga(propellant: str, particles: int, iterations: int, seed: int, options=None) -> dict:
+#: our optimisers (registry names; "psoga-paper" = PSOGA with --preset paper)
+OURS = ("psoga-cmaes", "psoga", "psoga-paper")
+
+
+def run_ours(name: str, propellant: str, particles: int, iterations: int, seed: int, options=None) -> dict:
+    """One run of our ``name`` (:data:`OURS`) with its defaults at population ``particles``."""
     tr = Tracker(propellant)
-    o = options or default_options(particles)
+    algorithm, preset = ("psoga", "paper") if name == "psoga-paper" else (name, None)
+    o = options or default_options(particles, algorithm, preset=preset)
     t0 = time.perf_counter()
-    opt = PSOGA(tr.problem, o, seed=seed, evaluator=tr.evaluate)
+    opt = get_algorithm(algorithm).create(tr.problem, o, seed=seed, evaluator=tr.evaluate)
     opt.run(iterations)
     wall = time.perf_counter() - t0
-    return _row("psoga", seed, tr, wall, pop_best=float(opt.best_cost), x=opt.result().best_x)
+    return _row(name, seed, tr, wall, pop_best=float(opt.best_cost), x=opt.result().best_x)
 
 
 def _row(name, seed, tr: Tracker, wall, pop_best, x) -> dict:
@@ -209,14 +216,15 @@ def main(argv=None) -> int:
     p.add_argument("--particles", type=int, default=1000)
     p.add_argument("--iterations", type=int, default=100)
     p.add_argument("--seeds", default="0,1,2,3,4")
-    p.add_argument("--algorithms", default="psoga,pso_gen,sga,sade,cmaes")
+    p.add_argument("--algorithms", default="psoga-cmaes,psoga,pso_gen,sga,sade,cmaes",
+                   help=f"ours ({', '.join(OURS)}) and pygmo's (pso_gen, sga, sade, cmaes)")
     p.add_argument("--json", metavar="FILE", default=None, help="write rows and summary to FILE")
     a = p.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",")]
     rows = []
     for name in a.algorithms.split(","):
         for s in seeds:
-            r = (run_psoga(a.propellant, a.particles, a.iterations, s) if name == "psoga"
+            r = (run_ours(name, a.propellant, a.particles, a.iterations, s) if name in OURS
                  else run_pygmo(name, a.propellant, a.particles, a.iterations, s))
             rows.append(r)
             print(dumps(r), flush=True)

@@ -41,7 +41,8 @@ def sensitivity(propellant: str, particles: Sequence[int], seeds: Sequence[int],
     the same.
 
     ``options`` (the algorithm's options; their population is replaced by each particle
-    count) apply to every run; they, or ``algorithm``, choose the optimiser (default PSOGA). ``callbacks_for(N, seed)`` may return
+    count) apply to every run; they, or ``algorithm``, choose the optimiser (default: the
+    registry's default, PSOGA -> CMA-ES). ``callbacks_for(N, seed)`` may return
     callbacks for that run (e.g. a progress bar). With ``out_dir``, writes
     ``sensitivity.json``, ``sensitivity.csv`` and ``sensitivity.png`` there (and each run's
     result as ``run_N<N>_s<seed>.json``). Returns the sensitivity.json object.

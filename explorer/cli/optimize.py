@@ -119,7 +119,7 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
     s = sub.add_parser("sensitivity", help="population-size study (Fig. 8): cost-vs-iteration curves",
-                       description="Run the optimiser (PSOGA by default) for every (particle count, seed) pair and "
+                       description="Run the optimiser (the default method unless --algorithm) for every (particle count, seed) pair and "
                                    "write the best-cost curves as sensitivity.json, sensitivity.csv and sensitivity.png.")
     _add_common(s)
     _add_algorithm(s)

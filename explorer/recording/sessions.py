@@ -239,7 +239,7 @@ def run_session(propellant: str, particles: int | None = None, iterations: int =
                 name: str | None = None, **streamer_kw) -> tuple[dict, SessionRecorder]:
     """Run an optimiser with streaming and write a session. Returns ``(session json, recorder)``.
 
-    ``options`` (any algorithm's, :mod:`model.optim.registry`; default PSOGA with
+    ``options`` (any algorithm's, :mod:`model.optim.registry`; default the default method with
     ``particles``, else 500) choose the algorithm. ``live`` (a
     :class:`explorer.recording.viewer.LiveViewer`) is left running (the caller owns it).
     Exceptions are recorded as status ``failed`` and re-raised.

@@ -54,6 +54,13 @@ class Problem(Protocol):
     method ``identity()`` returns plain JSON data naming the problem (e.g. its propellant
     and mission); it is written into checkpoints, and resuming refuses a checkpoint of
     a problem with another identity.
+
+    Constraint handling (optional): an info key ``violation`` (N,) >= 0 says how far a
+    design that cannot be scored is from being scored (0: ``cost`` is the objective; inf:
+    nothing to measure). With the option ``constraints = "graded"`` (PSOGA, the hybrid)
+    such rows cost :func:`model.optim.stepper.graded_cost` in [``penalty_floor``, the flat
+    cost); ``penalty_floor`` is an optional attribute (default half the flat cost) that
+    must lie above every objective value that matters.
     """
 
     lower: np.ndarray
