@@ -48,7 +48,7 @@ import numpy as np
 from .stepper import OptionsMixin, SteppingOptimizer
 from .types import IterationState, Population, Problem, json_scalar
 
-__all__ = ["CMAES", "CMAESOptions", "budget_iterations", "new_strategy"]
+__all__ = ["CMAES", "CMAESOptions", "budget_iterations", "finish_cma_iteration", "new_strategy"]
 
 _X0_MODES = ("random_best", "center")
 
@@ -128,6 +128,40 @@ def new_strategy(mean: np.ndarray, sigma0: float, popsize: int, randn, active: b
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
         return cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), float(sigma0), opts)
+
+
+def finish_cma_iteration(opt, info: dict, t0: float, t_eval: float, **extras) -> IterationState:
+    """History entry and :class:`IterationState` of a CMA-ES iteration of ``opt`` (a
+    stepper with ``es``, ``pop_x``, ``pop_cost``; :class:`CMAES` and the hybrid's stage 2):
+    the generic keys, pycma's ``sigma``, the per-variable ``std_min`` / ``std_max`` and
+    ``extras`` (also in the state's extras), population ``"cmaes"``."""
+    feas = opt._feasible_share(info)
+    dt = time.perf_counter() - t0
+    opt.wall_s += dt
+    sigma = float(opt.es.sigma) if opt.es is not None else float(opt.options.sigma0)
+    # pycma's sigma alone is not the step (it trades scale with C; on our problem it
+    # grows to 1e5 while C shrinks): the per-variable standard deviations are
+    stds = np.asarray(opt.es.stds, float) if opt.es is not None else np.full(opt.d, sigma)
+    rec = dict(
+        iteration=opt.iteration, evaluations=opt.evaluations, best_cost=opt.best_cost,
+        mean_cost=float(np.mean(opt.pop_cost)), median_cost=float(np.median(opt.pop_cost)),
+        feasible_share=feas, nonfinite=opt.nonfinite, wall_s=opt.wall_s, eval_wall_s=t_eval,
+        sigma=sigma, std_min=float(stds.min()), std_max=float(stds.max()), **extras,
+    )
+    if "lambda" in opt.best_info:
+        rec["best_lambda"] = opt.best_info["lambda"]
+    opt.history.append(rec)
+    st = IterationState(
+        iteration=opt.iteration, evaluations=opt.evaluations,
+        best_x=opt.to_physical(opt.best_x), best_cost=opt.best_cost,
+        best_info=dict(opt.best_info), mean_cost=rec["mean_cost"], median_cost=rec["median_cost"],
+        feasible_share=feas, nonfinite=opt.nonfinite,
+        populations={"cmaes": Population(opt.pop_x.copy(), opt.to_physical(opt.pop_x), opt.pop_cost.copy())},
+        wall_s=opt.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
+        extras=dict(sigma=sigma, std_min=rec["std_min"], std_max=rec["std_max"], **extras),
+    )
+    opt._last_state = st
+    return st
 
 
 def budget_iterations(popsize: int, evaluations: int) -> int:
@@ -225,35 +259,8 @@ class CMAES(SteppingOptimizer):
         return self._finish_iteration(info, t0, t_eval)
 
     def _finish_iteration(self, info: dict, t0: float, t_eval: float) -> IterationState:
-        feas = self._feasible_share(info)
-        dt = time.perf_counter() - t0
-        self.wall_s += dt
-        sigma = float(self.es.sigma) if self.es is not None else float(self.options.sigma0)
-        # pycma's sigma alone is not the step (it trades scale with C; on our problem it
-        # grows to 1e5 while C shrinks): the per-variable standard deviations are
-        stds = np.asarray(self.es.stds, float) if self.es is not None else np.full(self.d, sigma)
-        rec = dict(
-            iteration=self.iteration, evaluations=self.evaluations, best_cost=self.best_cost,
-            mean_cost=float(np.mean(self.pop_cost)), median_cost=float(np.median(self.pop_cost)),
-            feasible_share=feas, nonfinite=self.nonfinite, wall_s=self.wall_s, eval_wall_s=t_eval,
-            sigma=sigma, std_min=float(stds.min()), std_max=float(stds.max()),
-            popsize=int(self.pop_x.shape[0]), restarts=self.restarts_done,
-        )
-        if "lambda" in self.best_info:
-            rec["best_lambda"] = self.best_info["lambda"]
-        self.history.append(rec)
-        st = IterationState(
-            iteration=self.iteration, evaluations=self.evaluations,
-            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), mean_cost=rec["mean_cost"], median_cost=rec["median_cost"],
-            feasible_share=feas, nonfinite=self.nonfinite,
-            populations={"cmaes": Population(self.pop_x.copy(), self.to_physical(self.pop_x), self.pop_cost.copy())},
-            wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
-            extras=dict(sigma=sigma, std_min=rec["std_min"], std_max=rec["std_max"], popsize=rec["popsize"],
-                        restarts=self.restarts_done),
-        )
-        self._last_state = st
-        return st
+        return finish_cma_iteration(self, info, t0, t_eval, popsize=int(self.pop_x.shape[0]),
+                                    restarts=self.restarts_done)
 
     # ---------------------------------------------------------------- checkpoints
     _SCALARS = ("popsize", "restarts_done", "iteration", "evaluations", "nonfinite", "wall_s", "best_cost")

@@ -40,10 +40,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .cmaes import new_strategy
+from .cmaes import finish_cma_iteration, new_strategy
 from .psoga import PSOGA, PSOGAOptions
 from .stepper import SteppingOptimizer
-from .types import IterationState, Population, Problem, json_scalar
+from .types import IterationState, Problem, json_scalar
 
 __all__ = ["HybridOptions", "PSOGACMAES"]
 
@@ -228,32 +228,8 @@ class PSOGACMAES(SteppingOptimizer):
         return self._finish_cma(info, t0, t_eval)
 
     def _finish_cma(self, info: dict, t0: float, t_eval: float) -> IterationState:
-        feas = self._feasible_share(info)
-        dt = time.perf_counter() - t0
-        self.wall_s += dt
-        sigma = float(self.es.sigma)
-        stds = np.asarray(self.es.stds, float)
-        rec = dict(
-            iteration=self.iteration, evaluations=self.evaluations, best_cost=self.best_cost,
-            mean_cost=float(np.mean(self.pop_cost)), median_cost=float(np.median(self.pop_cost)),
-            feasible_share=feas, nonfinite=self.nonfinite, wall_s=self.wall_s, eval_wall_s=t_eval,
-            stage="cmaes", sigma=sigma, std_min=float(stds.min()), std_max=float(stds.max()), popsize=self.popsize,
-        )
-        if "lambda" in self.best_info:
-            rec["best_lambda"] = self.best_info["lambda"]
-        self.history.append(rec)
-        st = IterationState(
-            iteration=self.iteration, evaluations=self.evaluations,
-            best_x=self.to_physical(self.best_x), best_cost=self.best_cost,
-            best_info=dict(self.best_info), mean_cost=rec["mean_cost"], median_cost=rec["median_cost"],
-            feasible_share=feas, nonfinite=self.nonfinite,
-            populations={"cmaes": Population(self.pop_x.copy(), self.to_physical(self.pop_x), self.pop_cost.copy())},
-            wall_s=self.wall_s, iteration_wall_s=dt, eval_wall_s=t_eval,
-            extras=dict(stage="cmaes", sigma=sigma, std_min=rec["std_min"], std_max=rec["std_max"],
-                        popsize=self.popsize, switched_at=self.switched_at),
-        )
-        self._last_state = st
-        return st
+        return finish_cma_iteration(self, info, t0, t_eval, stage="cmaes", popsize=self.popsize,
+                                    switched_at=self.switched_at)
 
     # ---------------------------------------------------------------- checkpoints
     _SCALARS = ("stage", "switched_at", "iteration", "evaluations", "nonfinite", "wall_s", "best_cost")
