@@ -223,6 +223,13 @@ def test_hybrid_resume_bitwise_in_either_stage(tmp_path, stop_at):
     assert np.array_equal(res.best_x, full.best_x) and res.evaluations == full.evaluations
 
 
+def test_hybrid_small_population_keeps_a_usable_popsize():
+    opt = PSOGACMAES(Sphere(), HybridOptions(particles=12), seed=0)
+    res = opt.run(6)
+    assert (opt.popsize, opt.generations) == (4, 3)
+    assert res.evaluations == 12 * 7 and res.history[-1]["stage"] == "cmaes"
+
+
 def test_hybrid_survives_nonfinite_candidates():
     p = Flaky()
     res = PSOGACMAES(p, small_hybrid(particles=60), seed=1).run(12)
@@ -252,7 +259,7 @@ def test_hybrid_evaluator_error_leaves_state_unchanged():
 
 
 def test_hybrid_options_validated_with_the_field_named():
-    for kw, field in ((dict(psoga_share=1.0), "psoga_share"), (dict(cma_generations=20), "cma_generations"),
+    for kw, field in ((dict(psoga_share=1.0), "psoga_share"), (dict(cma_generations=0), "cma_generations"),
                       (dict(cma_std_min=0.5, cma_std_max=0.1), "cma_std_max"), (dict(inertia=-1), "inertia")):
         with pytest.raises(ValueError, match=field):
             small_hybrid(**kw)

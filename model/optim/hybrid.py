@@ -17,11 +17,12 @@ Stages, on the iteration count of :meth:`SteppingOptimizer.run` (so ``particles`
    evaluations), S = round(``psoga_share`` x (iterations + 1)), at least 1, or the option
    ``switch_iteration``;
 2. iteration S on: CMA-ES (pycma, full covariance, active) with popsize
-   ``particles // cma_generations``, mean at PSOGA's best, sigma0 = 1 and per-variable
+   ``particles // cma_generations`` (at least 4), mean at PSOGA's best, sigma0 = 1 and per-variable
    standard deviations = the spread (std) of PSOGA's best ``cma_top_share`` stored points,
    clipped to [``cma_std_min``, ``cma_std_max``] (unit-box widths); pycma's termination
    tests are off. Each iteration runs ``cma_generations`` generations, i.e. ``particles``
-   evaluations again (in ``cma_generations`` evaluator calls).
+   evaluations again (in ``cma_generations`` evaluator calls; with fewer than
+   4 x ``cma_generations`` particles, as many generations of 4 as fit).
 
 Every iteration of both stages is reported as one :class:`IterationState` (populations
 ``"pso"`` and ``"ga"`` in stage 1, ``"cmaes"``, the iteration's generations together, in
@@ -63,7 +64,8 @@ class HybridOptions(PSOGAOptions):
         the share and the run's total iterations).
     cma_generations : CMA-ES generations per iteration; popsize = particles // this
         (default 4: 500 at the default 2,000 particles, the popsize measured best for a
-        budget of this size in docs/reproduction.md, "CMA-ES option").
+        budget of this size in docs/reproduction.md, "CMA-ES option"). Small populations
+        keep a popsize of at least 4 and run fewer generations (particles = 12: 3 of 4).
     cma_top_share : share of PSOGA's stored points (personal bests, GA population) whose
         per-variable spread sets CMA-ES's initial standard deviations.
     cma_std_min, cma_std_max : bounds of those standard deviations (unit-box widths).
@@ -92,8 +94,6 @@ class HybridOptions(PSOGAOptions):
         if isinstance(self.cma_generations, bool) or not isinstance(self.cma_generations, (int, np.integer)) \
                 or self.cma_generations < 1:
             bad("cma_generations", "need an integer >= 1")
-        if self.particles // self.cma_generations < 4:
-            bad("cma_generations", f"particles // cma_generations must be >= 4 (particles = {self.particles})")
         if not (isinstance(self.cma_top_share, (int, float)) and 0.0 < self.cma_top_share <= 1.0):
             bad("cma_top_share", "need 0 < value <= 1")
         for name in ("cma_std_min", "cma_std_max"):
@@ -130,7 +130,9 @@ class PSOGACMAES(SteppingOptimizer):
         if type(self.options) is not HybridOptions:
             raise ValueError(f"options = {self.options!r} is not a HybridOptions")
         self.psoga = PSOGA(problem, self.options.psoga_options(), seed=self.seed, evaluator=self._evaluator)
-        self.popsize = self.options.particles // self.options.cma_generations
+        # popsize >= 4 (pycma's minimum is 2); then as many generations as fit the population
+        self.popsize = max(4, self.options.particles // self.options.cma_generations)
+        self.generations = max(1, self.options.particles // self.popsize)
         self._rs = np.random.RandomState(self.seed)  # pycma's sampling generator (model.optim.cmaes)
         self.stage = "psoga"
         self.switched_at = None  # first CMA-ES iteration, once switched
@@ -204,7 +206,7 @@ class PSOGACMAES(SteppingOptimizer):
         counters = (self.best_x, self.best_cost, self.best_info, self.evaluations, self.nonfinite)
         try:
             xs, cs, t_eval, infos = [], [], 0.0, []
-            for _ in range(self.options.cma_generations):
+            for _ in range(self.generations):
                 sols = self.es.ask()
                 u = np.clip(np.asarray(sols, dtype=float), 0.0, 1.0)
                 te = time.perf_counter()
