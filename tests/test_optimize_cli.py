@@ -77,9 +77,11 @@ def test_refuses_to_overwrite(tmp_path, capsys):
 
 
 def test_resume_equals_uninterrupted(tmp_path):
-    rc, full = _optimize(tmp_path, "full", iterations=6)
+    """Extending a finished PSOGA run to more iterations = running them at once (the
+    default method plans its stage switch on the total: test_stopped_default_run_resumes_exactly)."""
+    rc, full = _optimize(tmp_path, "full", "--algorithm", "psoga", iterations=6)
     assert rc == 0
-    rc, part = _optimize(tmp_path, "part", "--checkpoint-every", "2", iterations=3)
+    rc, part = _optimize(tmp_path, "part", "--algorithm", "psoga", "--checkpoint-every", "2", iterations=3)
     assert rc == 0 and (part / "checkpoint.npz").exists()
     rc = cli.main(["optimize", "--propellant", "lox-wax", "--iterations", "6", "--resume",
                    str(part / "checkpoint.npz"), "--out", str(tmp_path / "resumed"), "--quiet"])
@@ -91,6 +93,39 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert a["evaluations"] == b["evaluations"]
     strip = lambda hs: [{k: v for k, v in h.items() if "wall" not in k} for h in hs]  # noqa: E731
     assert strip(a["history"]) == strip(b["history"])
+
+
+def test_stopped_default_run_resumes_exactly(tmp_path, monkeypatch):
+    """The default method stopped in its PSOGA stage (Ctrl-C during iteration 1 of 6) and
+    resumed to the same total ends bitwise where the uninterrupted run ends."""
+    rc, full = _optimize(tmp_path, "full", iterations=6)
+    assert rc == 0
+
+    def interrupting_backend(args, problem):
+        calls = []
+
+        def evaluate(x):
+            calls.append(len(x))
+            if len(calls) == 2:
+                os.kill(os.getpid(), signal.SIGINT)
+            return problem.evaluate(x)
+        return evaluate
+
+    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", interrupting_backend)
+    rc, part = _optimize(tmp_path, "part", "--checkpoint-every", "10", iterations=6)
+    monkeypatch.undo()
+    stopped = json.loads((part / "result.json").read_text())
+    assert stopped["status"] == "stopped" and stopped["history"][-1]["stage"] == "psoga"
+    rc = cli.main(["optimize", "--propellant", "lox-wax", "--iterations", "6", "--resume",
+                   str(part / "checkpoint.npz"), "--out", str(tmp_path / "resumed"), "--quiet"])
+    assert rc == 0
+    a = json.loads((full / "result.json").read_text())
+    b = json.loads((tmp_path / "resumed" / "result.json").read_text())
+    assert a["settings"]["algorithm"] == b["settings"]["algorithm"] == "psoga-cmaes"
+    assert a["design"] == b["design"] and a["best_cost"] == b["best_cost"] and a["evaluations"] == b["evaluations"]
+    strip = lambda hs: [{k: v for k, v in h.items() if "wall" not in k} for h in hs]  # noqa: E731
+    assert strip(a["history"]) == strip(b["history"])
+    assert [h["stage"] for h in b["history"]] == ["psoga"] * 2 + ["cmaes"] * 5
 
 
 def test_stop_writes_a_stopped_result(tmp_path, monkeypatch):

@@ -81,9 +81,27 @@ def rrd_verify(path: Path) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     folder = tmp_path_factory.mktemp("sessions")
-    d, rec = S.run_session(PROP, iterations=3, seed=5, options=default_options(N), sessions_dir=folder,
+    # PSOGA (two populations all along); the default method's stream is tested below
+    d, rec = S.run_session(PROP, iterations=3, seed=5, options=default_options(N, "psoga"), sessions_dir=folder,
                            overhead_budget=None)  # log everything (the budget is tested on its own)
     return folder, d, rec
+
+
+def test_default_method_stream_switches_clouds_at_the_stage_change(tmp_path):
+    """PSOGA -> CMA-ES: the swarm and GA clouds until the switch (iteration round(0.25 x 5)
+    = 1), cleared there, then the CMA-ES cloud; one best-cost curve over both stages."""
+    d, rec = S.run_session(PROP, iterations=4, seed=5, options=default_options(N), sessions_dir=tmp_path,
+                           overhead_budget=None)
+    assert d["status"] == "finished" and d["settings"]["algorithm"] == "psoga-cmaes"
+    ents = read_rrd(rec.rrd_path)
+    assert ents["/convergence/cost/best"]["iterations"] == [0, 1, 2, 3, 4]
+    assert ents["/particles/cmaes"]["iterations"] == [1, 2, 3, 4]
+    for name in ("/particles/pso", "/particles/ga"):
+        assert ents[name]["iterations"] == [0, 1], name  # logged at 0, cleared at the switch
+    cloud = ents["/particles/cmaes"]["batches"][0].column("Points3D:positions").to_pylist()[0]
+    assert len(cloud) == N  # the iteration's 4 generations of N / 4
+    best = [scalar_at(ents, "/convergence/cost/best", i) for i in range(5)]
+    assert all(b1 <= b0 for b0, b1 in zip(best, best[1:]))
 
 
 EXPECTED = {
