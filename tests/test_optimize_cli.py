@@ -95,23 +95,25 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert strip(a["history"]) == strip(b["history"])
 
 
+def _interrupting_backend(args, problem, batch=None):
+    """An evaluator whose second call (iteration 1 in PSOGA) receives Ctrl-C (SIGINT)."""
+    calls = []
+
+    def evaluate(x):
+        calls.append(len(x))
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return problem.evaluate(x)
+    return evaluate
+
+
 def test_stopped_default_run_resumes_exactly(tmp_path, monkeypatch):
     """The default method stopped in its PSOGA stage (Ctrl-C during iteration 1 of 6) and
     resumed to the same total ends bitwise where the uninterrupted run ends."""
     rc, full = _optimize(tmp_path, "full", iterations=6)
     assert rc == 0
 
-    def interrupting_backend(args, problem):
-        calls = []
-
-        def evaluate(x):
-            calls.append(len(x))
-            if len(calls) == 2:
-                os.kill(os.getpid(), signal.SIGINT)
-            return problem.evaluate(x)
-        return evaluate
-
-    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", interrupting_backend)
+    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", _interrupting_backend)
     rc, part = _optimize(tmp_path, "part", "--checkpoint-every", "10", iterations=6)
     monkeypatch.undo()
     stopped = json.loads((part / "result.json").read_text())
@@ -130,17 +132,7 @@ def test_stopped_default_run_resumes_exactly(tmp_path, monkeypatch):
 
 def test_stop_writes_a_stopped_result(tmp_path, monkeypatch):
     """Ctrl-C (SIGINT) during a run: the run ends after that iteration, result written."""
-    def interrupting_backend(args, problem, batch=None):
-        calls = []
-
-        def evaluate(x):  # the signal arrives while iteration 1 is evaluated
-            calls.append(len(x))
-            if len(calls) == 2:
-                os.kill(os.getpid(), signal.SIGINT)
-            return problem.evaluate(x)
-        return evaluate
-
-    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", interrupting_backend)
+    monkeypatch.setattr(cmd_optimize, "evaluator_from_args", _interrupting_backend)
     rc, out = _optimize(tmp_path, "stopped", iterations=50)
     assert rc == 0
     res = json.loads((out / "result.json").read_text())
