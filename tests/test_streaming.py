@@ -300,7 +300,10 @@ def test_optional_parts_refresh_at_least_every_min_refresh(tmp_path, monkeypatch
     d, rec = S.run_session(PROP, iterations=4, seed=5, options=default_options(N), sessions_dir=tmp_path,
                            overhead_budget=1e-6)
     ents = read_rrd(rec.rrd_path)
-    assert ents["/particles/pso"]["iterations"] == list(range(5)) and rec.streamer.deferred == 0
+    # the default method's clouds: the swarm until its switch (iteration 1), then CMA-ES's
+    clouds = set(ents["/particles/pso"]["iterations"]) | set(ents["/particles/cmaes"]["iterations"])
+    assert sorted(clouds) == list(range(5)) and ents["/particles/cmaes"]["iterations"] == [1, 2, 3, 4]
+    assert rec.streamer.deferred == 0
 
 
 def test_sessions_are_never_overwritten(tmp_path):
