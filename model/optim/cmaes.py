@@ -127,7 +127,11 @@ def new_strategy(mean: np.ndarray, sigma0: float, popsize: int, randn, active: b
         opts.update(tolfun=0, tolx=0, tolfunhist=0, tolstagnation=10 ** 9, tolflatfitness=10 ** 9)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pycma warns about x0 on the bound etc.
-        return cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), float(sigma0), opts)
+        es = cma.CMAEvolutionStrategy(np.clip(mean, 0.0, 1.0).tolist(), float(sigma0), opts)
+    from .cma_bounds import use_fast_bounds
+
+    use_fast_bounds(es)  # pycma's bound transform, compiled: same bits, ~10x less ask() time
+    return es
 
 
 def finish_cma_iteration(opt, info: dict, t0: float, t_eval: float, **extras) -> IterationState:
