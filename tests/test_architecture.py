@@ -6,7 +6,8 @@ functions, relative imports resolved), so a lazy import counts as much as one at
 * ``model`` never imports viser, rerun, trimesh or ``explorer`` (and importing it does not
   load them: checked in a fresh interpreter);
 * the optimiser layer ``model.optim`` imports only itself, ``model.atomic``, the standard
-  library, numpy and its optional engines (cma, dask): never the physics;
+  library, numpy, numba (as a compiler: model.optim.cma_bounds) and its optional engines
+  (cma, dask): never the physics;
 * the physics never imports the layers above it (optimiser, study runner);
 * in ``explorer``: ``recording`` imports neither ``app`` nor ``cli``; ``app`` does not
   import ``cli``;
@@ -26,7 +27,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("model", "explorer")
 UI = {"viser", "rerun", "rerun_bindings", "rerun_cli", "trimesh", "explorer"}
-OPTIM_THIRD_PARTY = {"numpy", "cma", "dask", "distributed"}
+OPTIM_THIRD_PARTY = {"numpy", "numba", "cma", "dask", "distributed"}  # numba: a compiler, not physics (optim.cma_bounds)
 #: model modules that are not physics: the layers above it and generic helpers
 ABOVE_PHYSICS = ("model.optim", "model.study", "model.sensitivity", "model.trade")
 GENERIC = ("model.atomic", "model.jsonio")
