@@ -2,7 +2,7 @@
 of a tab. Changing a value (or loading a shipped mission file) makes a new
 :class:`~model.mission.Mission` through the same keys and defaults as the command line
 (:func:`model.mission_file.mission_from_keys`) and hands it to the tab
-(:func:`set_session_mission`): the design is evaluated again for it, the target orbit ring
+(``session.set_mission``): the design is evaluated again for it, the target orbit ring
 is redrawn, the t_co slider follows the mission's bounds, and the Optimise panel's next
 run (and its rerun stream, ring included) uses it. A value the mission refuses leaves the
 mission as it was and shows the error (key, value, what is allowed).
@@ -19,20 +19,13 @@ from model.mission_file import keys_from_mission, list_missions, load, mission_f
 
 log = logging.getLogger("lunar_ascent.explorer")
 
-__all__ = ["MissionPanel", "install_mission_panel", "set_session_mission"]
+__all__ = ["MissionPanel"]
 
 #: keys the panel sets; the others of the tab's opening mission (tolerances, k_blt,
 #: weights) are kept as they were
 PANEL_KEYS = ("payload-kg", "periapsis-km", "apoapsis-km", "insertion", "inclination-deg", "latitude-deg",
               "max-accel-g", "max-tvc-deg", "min-altitude-m")
 CURRENT = "(this tab's mission)"
-
-
-def set_session_mission(session, mission: Mission) -> None:
-    """Fly the tab's design for ``mission``: :meth:`explorer.app.session.ExplorerSession.set_mission`,
-    the tab's one way to change its mission (evaluations, readouts, the target ring, the
-    design-space bounds and the Optimise tab's runs follow)."""
-    session.set_mission(mission)
 
 
 class MissionPanel:
@@ -108,7 +101,7 @@ class MissionPanel:
             return None
         self.error = None
         if m != self.session.mission:
-            set_session_mission(self.session, m)
+            self.session.set_mission(m)
         self.w_msg.content = self._summary(m)
         return m
 
@@ -156,14 +149,3 @@ class MissionPanel:
                 f"{m.h_insertion / 1e3:g} km, {m.v_target:.1f} m/s; the tolerances allow {lo / 1e3:.1f} to "
                 f"{hi / 1e3:.1f} km")
 
-
-def mission_hook(session) -> MissionPanel:
-    """One panel per explorer tab (in its "Mission" tab)."""
-    panel = MissionPanel(session.gui, session)
-    session.mission_panel = panel
-    return panel
-
-
-def install_mission_panel(app) -> None:
-    """Give every tab of an :class:`explorer.app.server.ExplorerApp` the panel."""
-    app.mission_hook = mission_hook

@@ -460,7 +460,7 @@ class ExplorerSession:
     # ------------------------------------------------------------------ mission
     def set_mission(self, mission: Mission) -> None:
         """Fly every design of this tab on ``mission`` (the one mechanism: the Mission tab,
-        :func:`explorer.app.mission_panel.set_session_mission`, calls this): evaluations,
+        :class:`explorer.app.mission_panel.MissionPanel`, calls this): evaluations,
         readouts, charts, the comparison, the sweep, the target ring, the design-space
         bounds (the t_co slider; a t_co beyond the new bound is clipped, one undo step)
         and the Optimise tab's next run follow."""
